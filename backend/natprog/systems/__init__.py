@@ -1,0 +1,36 @@
+"""The three programming systems (DP, DS, NP) and their libraries."""
+
+from natprog.systems.dp import DPError, DPLibrary, Macro, RunResult
+from natprog.systems.ds import DSLibrary, Program
+from natprog.systems.library import (
+    Library,
+    LibraryError,
+    library_from_json,
+    load_library,
+    new_library,
+    save_library,
+)
+from natprog.systems.np import Decomposition, NPLibrary, problem
+from natprog.systems.steps import Call, PlanNode, SubProblem, check_hint
+
+__all__ = [
+    "Call",
+    "DPError",
+    "DPLibrary",
+    "DSLibrary",
+    "Decomposition",
+    "Library",
+    "LibraryError",
+    "Macro",
+    "NPLibrary",
+    "PlanNode",
+    "Program",
+    "RunResult",
+    "SubProblem",
+    "check_hint",
+    "library_from_json",
+    "load_library",
+    "new_library",
+    "problem",
+    "save_library",
+]

@@ -1,0 +1,164 @@
+"""Direct Programming: named macros `name → [step…]`, a step an action or another macro.
+
+No search: running expands names recursively and executes the actions atomically, so a
+failing run leaves the state exactly as it was and says which step failed and why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from natprog.craftlite import (
+    ExecutionError,
+    RecipeBook,
+    State,
+    action_name,
+    is_action,
+    parse_action,
+    run,
+)
+
+MAX_EXPANDED_ACTIONS = 10_000
+MAX_NAME_CHARS = 64
+
+
+class DPError(ValueError):
+    """A macro or program that cannot be defined or expanded, with the reason."""
+
+
+@dataclass(frozen=True)
+class Macro:
+    name: str
+    steps: tuple[str, ...]
+    meta: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+
+
+@dataclass(frozen=True)
+class RunFailure:
+    """Where an atomic run stopped: the top-level step, the action inside it, and why."""
+
+    step: int  # index of the top-level step the failing action came from
+    step_text: str
+    action: int  # index of the failing action in the expanded sequence
+    action_text: str
+    reason: str
+
+    def message(self) -> str:
+        via = "" if self.step_text == self.action_text else f" ({self.action_text})"
+        return f"step {self.step + 1} '{self.step_text}'{via} failed: {self.reason}"
+
+
+@dataclass(frozen=True)
+class RunResult:
+    ok: bool
+    state: State  # the new state on success, the unchanged one on failure
+    actions: list[str]
+    failure: RunFailure | None = None
+
+
+def check_name(name: str) -> str:
+    name = name.strip()
+    if not name:
+        raise DPError("a macro needs a name")
+    if len(name) > MAX_NAME_CHARS:
+        raise DPError(f"a macro name has at most {MAX_NAME_CHARS} characters")
+    if is_action(name):
+        raise DPError(f"{name!r} is a primitive action and cannot be redefined")
+    return name
+
+
+class DPLibrary:
+    """Macros by name, in the order they were taught (which is what the library browser shows)."""
+
+    system = "dp"
+
+    def __init__(self, macros: list[Macro] | None = None) -> None:
+        self.macros: dict[str, Macro] = {}
+        for m in macros or []:
+            if m.name in self.macros:
+                raise DPError(f"macro {m.name!r} is defined twice")
+            self.macros[m.name] = m
+        for m in self.macros.values():
+            self.expand(list(m.steps))  # reject cycles and unknown names on load
+
+    def __len__(self) -> int:
+        return len(self.macros)
+
+    @property
+    def entries(self) -> list[Macro]:
+        return list(self.macros.values())
+
+    def define(self, name: str, steps: list[str], meta: dict[str, Any] | None = None) -> Macro:
+        """Teach a macro: a unique name and steps that are actions or existing macros."""
+        name = check_name(name)
+        if name in self.macros:
+            raise DPError(f"a macro named {name!r} already exists: choose another name")
+        if not steps:
+            raise DPError(f"macro {name!r} has no steps")
+        if name in steps:
+            raise DPError(f"macro {name!r} calls itself: that would never finish")
+        self.expand(steps)
+        macro = Macro(name, tuple(s.strip() for s in steps), dict(meta or {}))
+        self.macros[name] = macro
+        return macro
+
+    def expand(self, steps: list[str]) -> list[tuple[int, int]]:
+        """`(top-level step index, action code)` for every action the steps expand to."""
+        out: list[tuple[int, int]] = []
+
+        def visit(step: str, top: int, path: tuple[str, ...]) -> None:
+            step = step.strip()
+            if is_action(step):
+                out.append((top, parse_action(step)))
+                if len(out) > MAX_EXPANDED_ACTIONS:
+                    raise DPError(
+                        f"the program expands to more than {MAX_EXPANDED_ACTIONS} actions"
+                    )
+                return
+            if step in path:
+                cycle = " → ".join((*path[path.index(step) :], step))
+                raise DPError(f"macro cycle: {cycle}")
+            macro = self.macros.get(step)
+            if macro is None:
+                raise DPError(f"unknown step {step!r}: not an action and no macro has that name")
+            for s in macro.steps:
+                visit(s, top, (*path, step))
+
+        for i, s in enumerate(steps):
+            visit(s, i, ())
+        return out
+
+    def run(self, book: RecipeBook, state: State, steps: list[str]) -> RunResult:
+        """Expand and execute atomically (raises DPError for a program that cannot expand)."""
+        expanded = self.expand(steps)
+        codes = [c for _, c in expanded]
+        names = [action_name(c) for c in codes]
+        try:
+            new_state = run(book, state, codes)
+        except ExecutionError as err:
+            top = expanded[err.index][0]
+            failure = RunFailure(top, steps[top].strip(), err.index, err.action, err.reason)
+            return RunResult(False, state, names, failure)
+        return RunResult(True, new_state, names)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "system": self.system,
+            "macros": [
+                {"name": m.name, "steps": list(m.steps), "meta": m.meta}
+                for m in self.macros.values()
+            ],
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> DPLibrary:
+        macros = [
+            Macro(
+                check_name(str(m["name"])),
+                tuple(str(s) for s in m["steps"]),
+                dict(m.get("meta") or {}),
+            )
+            for m in data.get("macros", [])
+        ]
+        return cls(macros)
