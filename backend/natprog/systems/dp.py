@@ -79,8 +79,8 @@ class DPLibrary:
             if m.name in self.macros:
                 raise DPError(f"macro {m.name!r} is defined twice")
             self.macros[m.name] = m
-        for m in self.macros.values():
-            self.expand(list(m.steps))  # reject cycles and unknown names on load
+        for name in self.macros:
+            self.expand([name])  # reject cycles and unknown names on load
 
     def __len__(self) -> int:
         return len(self.macros)
