@@ -31,6 +31,9 @@ from natprog.systems import Call, DSLibrary, NPLibrary, PlanNode, check_hint
 from natprog.systems.np import NPStep
 
 MAX_LEN = 5
+# Memo tables are emptied when they reach this many entries. They only save work, so
+# emptying them changes no answer, and it bounds a 30 s search to a few hundred MB.
+MEMO_LIMIT = 400_000
 System = Literal["ds", "np"]
 Realised = int | PlanNode
 
@@ -77,6 +80,8 @@ class Search:
         key = (goal, state, stack)
         stream = self._streams.get(key)
         if stream is None:
+            if len(self._streams) >= MEMO_LIMIT:
+                self._streams.clear()
             stream = self._streams[key] = _Replay(self._solve(goal, state, stack))
         return stream
 
@@ -123,6 +128,8 @@ class Search:
         key = (index, state)
         if key in self._programs:
             return self._programs[key]
+        if len(self._programs) >= MEMO_LIMIT:
+            self._programs.clear()
         assert isinstance(self.library, DSLibrary)
         result: State | None = state
         for code in self.library.flattened(index):
@@ -177,6 +184,8 @@ class Search:
                     rest = dfs(nxt, left - 1)
                     if rest is not None:
                         return [realised, *rest]
+            if len(failed) >= MEMO_LIMIT:
+                failed.clear()
             failed.add((state, left))
             return None
 
