@@ -24,11 +24,11 @@ from collections.abc import Callable, Iterator, Mapping
 from typing import Literal
 
 from natprog.craftlite import Failure, RecipeBook, State, apply, item_id, require_craftable
+from natprog.craftlite.items import N_ITEMS, RAW_IDS
 from natprog.planning.budget import Budget, Stop
 from natprog.planning.propose import BEAM_SIZE, BeamElement, inner_propose, outer_beam
 from natprog.planning.result import PlanResult
-from natprog.systems import Call, DSLibrary, NPLibrary, PlanNode, check_hint
-from natprog.systems.np import NPStep
+from natprog.systems import Call, DSLibrary, NPLibrary, PlanNode, SubProblem, check_hint
 
 MAX_LEN = 5
 # Memo tables are emptied when they reach this many entries. They only save work, so
@@ -36,30 +36,30 @@ MAX_LEN = 5
 MEMO_LIMIT = 400_000
 System = Literal["ds", "np"]
 Realised = int | PlanNode
+# (end state, steps that got there, library entry they came from)
+Solution = tuple[State, list[Realised], int]
+# A path as a linked list (previous path, last step): extending it copies nothing.
+_Path = tuple["_Path", Realised] | None
 
 
-class _Replay:
-    """A lazily computed sequence that any number of readers can iterate from the start."""
+def _delta(before: tuple[int, ...], after: tuple[int, ...]) -> tuple[tuple[int, int], ...]:
+    return tuple((i, a - b) for i, (a, b) in enumerate(zip(after, before, strict=True)) if a != b)
 
-    __slots__ = ("_gen", "_items")
 
-    def __init__(self, gen: Iterator[tuple[State, list[Realised], int]]) -> None:
-        self._gen: Iterator[tuple[State, list[Realised], int]] | None = gen
-        self._items: list[tuple[State, list[Realised], int]] = []
+def _shift(counts: tuple[int, ...], delta: tuple[tuple[int, int], ...]) -> tuple[int, ...]:
+    new = list(counts)
+    for i, d in delta:
+        new[i] += d
+    return tuple(new)
 
-    def __iter__(self) -> Iterator[tuple[State, list[Realised], int]]:
-        i = 0
-        while True:
-            if i < len(self._items):
-                yield self._items[i]
-                i += 1
-            elif self._gen is None:
-                return
-            else:
-                try:
-                    self._items.append(next(self._gen))
-                except StopIteration:
-                    self._gen = None
+
+def _unwind(path: _Path) -> list[Realised]:
+    steps: list[Realised] = []
+    while path is not None:
+        path, step = path
+        steps.append(step)
+    steps.reverse()
+    return steps
 
 
 class Search:
@@ -69,25 +69,60 @@ class Search:
         self.book = book
         self.library = library
         self.budget = budget
-        self._streams: dict[tuple[str, State, frozenset[str]], _Replay] = {}
+        self._solutions: dict[tuple, list[tuple]] = {}
+        self._reach: dict[str, tuple[frozenset[str], tuple[int, ...]]] = {}
         self._inner: dict[tuple[str, frozenset[str]], list] = {}
         self._programs: dict[tuple[int, State], State | None] = {}
         self._trees: dict[int, PlanNode] = {}
 
     # -- NP sub-problems ------------------------------------------------------------------
-    def solutions(self, goal: str, state: State, stack: frozenset[str]) -> _Replay:
-        """The distinct end states (with steps and entry) in which `goal` has one more copy."""
-        key = (goal, state, stack)
-        stream = self._streams.get(key)
-        if stream is None:
-            if len(self._streams) >= MEMO_LIMIT:
-                self._streams.clear()
-            stream = self._streams[key] = _Replay(self._solve(goal, state, stack))
-        return stream
+    def solutions(self, goal: str, state: State, stack: frozenset[str]) -> list[Solution]:
+        """Every distinct end state in which `goal` has one more copy, in the order the
+        literal enumeration first reaches it, each with the first plan that reaches it.
 
-    def _solve(
-        self, goal: str, state: State, stack: frozenset[str]
-    ) -> Iterator[tuple[State, list[Realised], int]]:
+        Solving a goal only reads the slots, the counts of the items its known
+        decompositions can put in a slot, and which of the goals they can reach are on the
+        stack; so the answer is memoised on those alone, as changes to the counts, and
+        reused from every state and stack that agree on them.
+        """
+        reach = self._reach.get(goal)
+        if reach is None:
+            reach = self._reach[goal] = self._reachable(goal)
+        goals, items = reach
+        counts = state.counts
+        key = (goal, stack & goals, state.slots, tuple([counts[i] for i in items]))
+        found = self._solutions.get(key)
+        if found is None:
+            if len(self._solutions) >= MEMO_LIMIT:
+                self._solutions.clear()
+            found = self._solutions[key] = [
+                (_delta(counts, end.counts), end.slots, steps, entry)
+                for end, steps, entry in self._solve(goal, state, stack)
+            ]
+        return [
+            (State(_shift(counts, delta), slots), steps, entry)
+            for delta, slots, steps, entry in found
+        ]
+
+    def _reachable(self, goal: str) -> tuple[frozenset[str], tuple[int, ...]]:
+        """The goals of sub-problems reachable from `goal` through known decompositions,
+        and the crafted items that one of those decompositions puts in a slot."""
+        assert isinstance(self.library, NPLibrary)
+        items: set[int] = set()
+        seen = {goal}
+        todo = [goal]
+        while todo:
+            for cand in self.library.candidates(todo.pop()):
+                for step in cand.steps:
+                    if isinstance(step, SubProblem):
+                        if step.goal not in seen:
+                            seen.add(step.goal)
+                            todo.append(step.goal)
+                    elif step < N_ITEMS and step not in RAW_IDS:
+                        items.add(step)
+        return frozenset(seen), tuple(sorted(items))
+
+    def _solve(self, goal: str, state: State, stack: frozenset[str]) -> list[Solution]:
         inner = stack | {goal}
         key = (goal, inner)
         candidates = self._inner.get(key)
@@ -95,33 +130,32 @@ class Search:
             candidates = self._inner[key] = inner_propose(self.library, goal, inner)  # type: ignore[arg-type]
         g = item_id(goal)
         before = state.counts[g]
-        seen: set[State] = set()
+        out: dict[State, Solution] = {}
         for cand in candidates:
             self.budget.tick()
-            for end, steps in self._run(cand.steps, 0, state, inner):
-                if end.counts[g] > before and end not in seen:
-                    seen.add(end)
-                    yield end, steps, cand.entry
-
-    def _run(
-        self, steps: tuple[NPStep, ...], i: int, state: State, stack: frozenset[str]
-    ) -> Iterator[tuple[State, list[Realised]]]:
-        if i == len(steps):
-            yield state, []
-            return
-        step = steps[i]
-        if isinstance(step, int):
-            self.budget.tick()
-            nxt = apply(self.book, state, step)
-            if isinstance(nxt, Failure):
-                return
-            for end, rest in self._run(steps, i + 1, nxt, stack):
-                yield end, [step, *rest]
-            return
-        for mid, sub, entry in self.solutions(step.goal, state, stack):
-            node = PlanNode(step.goal, step.hint, sub, entry)
-            for end, rest in self._run(steps, i + 1, mid, stack):
-                yield end, [node, *rest]
+            # The states reachable after each step, each with the first path reaching it:
+            # paths that meet in one state share their future, so only the first is kept.
+            frontier: dict[State, _Path] = {state: None}
+            for step in cand.steps:
+                nxt: dict[State, _Path] = {}
+                if isinstance(step, int):
+                    for s, path in frontier.items():
+                        self.budget.tick()
+                        n = apply(self.book, s, step)
+                        if not isinstance(n, Failure) and n not in nxt:
+                            nxt[n] = (path, step)
+                else:
+                    for s, path in frontier.items():
+                        for end, sub, entry in self.solutions(step.goal, s, inner):
+                            if end not in nxt:
+                                nxt[end] = (path, PlanNode(step.goal, step.hint, sub, entry))
+                frontier = nxt
+                if not frontier:
+                    break
+            for end, path in frontier.items():
+                if end.counts[g] > before and end not in out:
+                    out[end] = (end, _unwind(path), cand.entry)
+        return list(out.values())
 
     # -- DS programs ----------------------------------------------------------------------
     def _program(self, index: int, state: State) -> State | None:
@@ -179,7 +213,18 @@ class Search:
                 return [] if state.counts[g] > before else None
             if (state, left) in failed:
                 return None
+            # Inputs that cannot help are skipped unexecuted: with both slots full they fail,
+            # a crafted item not in the inventory cannot be input, and an input as the last
+            # step cannot make the goal (a shorter plan would have been found already).
+            no_inputs = left == 1 or len(state.slots) == 2
+            counts = state.counts
             for element in beam:
+                if (
+                    type(element) is int
+                    and element < N_ITEMS
+                    and (no_inputs or (element not in RAW_IDS and counts[element] == 0))
+                ):
+                    continue
                 for nxt, realised in self._apply(element, state, goal):
                     rest = dfs(nxt, left - 1)
                     if rest is not None:
