@@ -18,7 +18,7 @@ from natprog.craftlite import Failure, RecipeBook, State, apply, item_id, requir
 from natprog.planning.budget import Budget, Stop
 from natprog.planning.propose import BEAM_SIZE, BeamElement, inner_propose, outer_beam
 from natprog.planning.result import PlanResult
-from natprog.planning.search import MAX_LEN
+from natprog.planning.search import MAX_LEN, root_tree
 from natprog.systems import Call, DSLibrary, NPLibrary, PlanNode, SubProblem, check_hint
 
 
@@ -122,14 +122,10 @@ def _ds_sequence(
 
 def _top_tree(library, goal: str, hint: str, seq: tuple, plan: _Node | None) -> PlanNode:
     if isinstance(library, NPLibrary):
-        tree = _to_tree(plan)  # type: ignore[arg-type]
+        steps = _to_tree(plan).steps  # type: ignore[arg-type]
     else:
         steps = [library.tree(e.program) if isinstance(e, Call) else e for e in seq]
-        tree = PlanNode(goal, hint, steps)
-    only = tree.steps[0]
-    if len(tree.steps) == 1 and isinstance(only, PlanNode) and only.goal == goal:
-        return PlanNode(goal, hint, only.steps, only.entry)
-    return tree
+    return root_tree(goal, hint, steps)
 
 
 def baseline_solve(

@@ -237,12 +237,27 @@ class Search:
         for length in range(1, max_len + 1):
             steps = dfs(start, length)
             if steps is not None:
-                only = steps[0]
-                if length == 1 and isinstance(only, PlanNode) and only.goal == goal:
-                    # A known solution of the goal itself: record it under the user's hint.
-                    return PlanNode(goal, hint, only.steps, only.entry)
-                return PlanNode(goal, hint, steps)
+                return root_tree(goal, hint, steps)
         return None
+
+
+def root_tree(goal: str, hint: str, steps: list[Realised]) -> PlanNode:
+    """The tree of a top-level plan, with the user's goal and hint at its root.
+
+    A top-level step that reuses a known solution of the root goal itself is spliced into
+    the root: learnt as it is, it would be a decomposition of the goal that calls the goal,
+    which the inner search must always skip. A plan that is only such a reuse is recorded
+    as that solution under the user's hint.
+    """
+    spliced: list[Realised] = []
+    for step in steps:
+        if isinstance(step, PlanNode) and step.goal == goal:
+            spliced.extend(step.steps)
+        else:
+            spliced.append(step)
+    only = steps[0]
+    entry = only.entry if len(steps) == 1 and isinstance(only, PlanNode) else None
+    return PlanNode(goal, hint, spliced, entry)
 
 
 def solve(
