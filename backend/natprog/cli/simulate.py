@@ -1,0 +1,120 @@
+"""`natprog simulate` and `natprog analyze`: the paper's simulated study and its analysis."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from natprog.cli.common import app, stdout
+
+PAPER_RS = (0.0, 0.25, 0.5)
+
+
+def _floats(text: str, what: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ValueError(f"{what} must be numbers separated by commas, got {text!r}") from None
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(x.strip() for x in text.split(",") if x.strip())
+
+
+def _run(design, workers: int, out: Path, title: str) -> None:
+    from natprog.simulation import run_design, write_results
+
+    console = stdout()
+    t0 = time.perf_counter()
+    columns = (
+        TextColumn(f"[bold]{title}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("sessions"),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=console, transient=False) as progress:
+        task = progress.add_task(title, total=design.sessions)
+        rows = run_design(design, workers=workers, on_progress=lambda n: progress.advance(task, n))
+    elapsed = time.perf_counter() - t0
+    paths = write_results(rows, out)
+    console.print(
+        f"{len(rows)} sessions in {elapsed:.1f} s ({len(rows) / elapsed:.2f} sessions/s) → "
+        + ", ".join(str(p) for p in paths.values())
+    )
+
+
+@app.command("simulate")
+def simulate_command(
+    out: Annotated[
+        Path, typer.Option("--out", help="Folder for sessions.csv, summary.csv, figure.png.")
+    ],
+    r: Annotated[str, typer.Option("--r", help="Value(s) of r, comma separated.")] = "0.5",
+    batches: Annotated[int, typer.Option("--batches", help="Batches per value of r.")] = 5,
+    generations: Annotated[int, typer.Option("--generations", help="Generations per chain.")] = 20,
+    systems: Annotated[str, typer.Option("--systems", help="Systems, comma separated.")] = "ds,np",
+    proposer: Annotated[
+        str, typer.Option("--proposer", help="Outer proposer(s): distance, naive, or both.")
+    ] = "distance",
+    workers: Annotated[int, typer.Option("--workers", help="Worker processes.")] = 2,
+    seed: Annotated[int, typer.Option("--seed", help="Base seed of the generations.")] = 0,
+    mode: Annotated[
+        str, typer.Option("--mode", help="deterministic (expansions) or wallclock.")
+    ] = "deterministic",
+    paper: Annotated[
+        bool, typer.Option("--paper", help="Run the paper's full design and propose experiment.")
+    ] = False,
+) -> None:
+    """Simulated users teaching DS and NP along seed-matched chains (paper, Simulated Study)."""
+    from natprog.simulation import Design, SessionConfig, check_writable
+
+    if mode not in ("deterministic", "wallclock"):
+        raise ValueError(f"unknown mode {mode!r} (modes are deterministic, wallclock)")
+    if workers < 1:
+        raise ValueError("--workers must be at least 1")
+    config = SessionConfig(mode=mode)  # type: ignore[arg-type]
+    if paper:
+        main = Design(PAPER_RS, 5, 20, ("ds", "np"), ("distance",), seed, config)
+        # The paper's propose experiment: NP, 5 batches, 10 generations, r = 0.5, 20 s limit.
+        propose = Design(
+            (0.5,), 5, 10, ("np",), ("naive", "distance"), seed,
+            SessionConfig(mode=mode, solver_timeout=20.0),  # type: ignore[arg-type]
+        )  # fmt: skip
+        for sub in ("main", "propose"):
+            check_writable(out / sub)
+        t0 = time.perf_counter()
+        _run(main, workers, out / "main", "DS vs NP")
+        _run(propose, workers, out / "propose", "naive vs distance")
+        stdout().print(f"paper design done in {time.perf_counter() - t0:.1f} s")
+        return
+    design = Design(
+        _floats(r, "--r"), batches, generations, _names(systems), _names(proposer), seed, config
+    )
+    check_writable(out)
+    _run(design, workers, out, "simulating")
+
+
+@app.command("analyze")
+def analyze_command(
+    sessions: Annotated[Path, typer.Argument(help="A sessions CSV (simulated or exported).")],
+    out: Annotated[Path, typer.Option("--out", help="Folder for the tables and plots.")],
+) -> None:
+    """Bootstrap CIs, per-generation trends and effort regressions of a sessions table."""
+    import pandas as pd
+
+    from natprog.analysis import analyse
+    from natprog.simulation import check_writable
+
+    if not sessions.is_file():
+        raise ValueError(f"sessions file {sessions} does not exist")
+    try:
+        data = pd.read_csv(sessions)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
+        raise ValueError(f"cannot read {sessions} as CSV: {err}") from None
+    check_writable(out)
+    written = analyse(data, out)
+    stdout().print("wrote " + ", ".join(str(p) for p in written.values()))

@@ -1,0 +1,137 @@
+"""An idealised simulated user (paper, "Simulated Study").
+
+For each goal of the generation, the user asks the system for it with the hint the book
+implies. On success the plan is executed and the user moves on; on failure or timeout the
+user first obtains the item's crafted inputs the same way (recursively), then asks again.
+The session ends when its simulated time runs out.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Literal
+
+from natprog.craftlite import RAW, Context, hint_for, run
+from natprog.planning.search import MAX_LEN, solve
+from natprog.systems import DSLibrary, NPLibrary
+
+Mode = Literal["deterministic", "wallclock"]
+Similarity = Callable[[str, list[str]], Mapping[str, float]]
+
+# The deterministic clock charges each expansion what one costs on the machine the
+# simulation was calibrated on (2-core x86_64, ~300k expansions/s across curriculum
+# queries), so that a 10 s solver timeout is 3.3 M expansions whatever machine runs it.
+SECONDS_PER_EXPANSION = 3e-6
+# Time an idealised user needs to write one search problem (goal + templated hint).
+THINK_SECONDS = 5.0
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    session_seconds: float = 120.0
+    solver_timeout: float = 10.0
+    think_seconds: float = THINK_SECONDS
+    seconds_per_expansion: float = SECONDS_PER_EXPANSION
+    mode: Mode = "deterministic"
+    proposer: str = "distance"
+    max_len: int = MAX_LEN
+
+
+@dataclass
+class SessionResult:
+    items_built: int = 0
+    submissions: int = 0
+    solver_calls: int = 0
+    solver_seconds: float = 0.0
+    library_size: int = 0  # at the start of the session: what the user inherited
+    library_size_end: int = 0
+    built: list[str] = field(default_factory=list)
+    requests: list[tuple[str, str]] = field(default_factory=list)  # (item, status)
+
+
+class SimulatedSession:
+    def __init__(
+        self,
+        library: DSLibrary | NPLibrary,
+        ctx: Context,
+        config: SessionConfig,
+        similarity: Similarity | None = None,
+    ) -> None:
+        self.library = library
+        self.ctx = ctx
+        self.config = config
+        self.similarity = similarity
+        self.state = ctx.start
+        self.clock = 0.0
+        self.result = SessionResult(library_size=len(library))
+
+    @property
+    def time_left(self) -> float:
+        return self.config.session_seconds - self.clock
+
+    def ask(self, item: str) -> bool:
+        """One request to the system; True when a plan was found and executed."""
+        cfg = self.config
+        if self.time_left <= cfg.think_seconds:
+            self.clock = cfg.session_seconds
+            return False
+        self.clock += cfg.think_seconds
+        hint = hint_for(self.ctx.book, item)
+        timeout = min(cfg.solver_timeout, self.time_left)
+        similarity = None
+        if cfg.proposer == "distance" and self.similarity is not None:
+            similarity = self.similarity(hint, [e.hint for e in self.library.entries])
+        if cfg.mode == "deterministic":
+            budget = max(1, int(timeout / cfg.seconds_per_expansion))
+            result = solve(
+                self.library, self.ctx.book, self.state, item, hint,
+                proposer=cfg.proposer, similarity=similarity, timeout=None,
+                max_expansions=budget, max_len=cfg.max_len,
+            )  # fmt: skip
+            spent = result.expansions * cfg.seconds_per_expansion
+        else:
+            result = solve(
+                self.library, self.ctx.book, self.state, item, hint,
+                proposer=cfg.proposer, similarity=similarity, timeout=timeout,
+                max_len=cfg.max_len,
+            )  # fmt: skip
+            spent = result.seconds
+        spent = min(spent, timeout)
+        self.clock += spent
+        self.result.submissions += 1
+        self.result.solver_calls += 1
+        self.result.solver_seconds += spent
+        self.result.requests.append((item, result.status))
+        if not result.solved:
+            return False
+        before = self.state
+        self.state = run(self.ctx.book, self.state, result.action_codes)
+        self.library.learn(result.tree)
+        for goal in self.ctx.goals:
+            if goal not in self.result.built and self.state.count(goal) > before.count(goal):
+                self.result.built.append(goal)
+        return True
+
+    def obtain(self, item: str) -> bool:
+        """Get one new copy of `item`, teaching its inputs first when asking fails."""
+        if self.ask(item):
+            return True
+        if self.time_left <= 0:
+            return False
+        needed = Counter(x for x in self.ctx.book.recipe(item) if x not in RAW)
+        for x, n in needed.items():
+            while self.state.count(x) < n:
+                if not self.obtain(x):
+                    return False
+        return self.ask(item)
+
+    def run(self) -> SessionResult:
+        for goal in self.ctx.goals:
+            if self.time_left <= 0:
+                break
+            self.obtain(goal)
+        self.result.items_built = len(self.result.built)
+        self.result.library_size_end = len(self.library)
+        return self.result

@@ -1,0 +1,58 @@
+from natprog.craftlite import ALL_A, EMPTY, Context
+from natprog.simulation import SessionConfig, SimulatedSession
+from natprog.systems import new_library
+
+
+def _ctx(goals: tuple[str, ...]) -> Context:
+    return Context(seed=0, r=0.0, goals=goals, start=EMPTY, book=ALL_A)
+
+
+def test_a_failed_request_makes_the_user_teach_the_inputs_first_then_retry() -> None:
+    # wood_stick needs 9 actions: beyond 5 steps of primitives, so the first request fails.
+    session = SimulatedSession(
+        new_library("np"), _ctx(("wood_stick",)), SessionConfig(proposer="naive")
+    )
+    result = session.run()
+    assert result.requests == [
+        ("wood_stick", "failed"),
+        ("wood_plank", "solved"),
+        ("wood_plank", "solved"),  # the recipe takes two planks: the user makes two
+        ("wood_stick", "solved"),
+    ]
+    assert result.built == ["wood_stick"] and result.items_built == 1
+    assert session.state.inventory() == {"wood_stick": 1}
+
+
+def test_recursion_goes_as_deep_as_needed() -> None:
+    session = SimulatedSession(
+        new_library("ds"), _ctx(("pickaxe",)), SessionConfig(proposer="naive")
+    )
+    result = session.run()
+    asked = [item for item, _ in result.requests]
+    assert asked[:3] == ["pickaxe", "wood_stick", "wood_plank"]
+    assert result.requests[-1] == ("pickaxe", "solved")
+
+
+def test_what_a_user_teaches_is_reused_by_the_next_generation() -> None:
+    library = new_library("np")
+    config = SessionConfig(proposer="naive")
+    first = SimulatedSession(library, _ctx(("wood_stick",)), config).run()
+    second = SimulatedSession(library, _ctx(("wood_stick",)), config).run()
+    assert second.library_size == first.library_size_end > 0
+    assert second.requests == [("wood_stick", "solved")]
+
+
+def test_the_session_stops_when_simulated_time_runs_out() -> None:
+    config = SessionConfig(proposer="naive", session_seconds=12.0, think_seconds=5.0)
+    result = SimulatedSession(new_library("np"), _ctx(("bread", "clock")), config).run()
+    assert result.submissions == 2  # 5 s to write each request, no time for a third
+    assert result.items_built == 0
+
+
+def test_deterministic_mode_charges_expansions_at_a_fixed_cost() -> None:
+    config = SessionConfig(proposer="naive", seconds_per_expansion=1e-3)
+    session = SimulatedSession(new_library("np"), _ctx(("hut",)), config)
+    result = session.run()
+    assert result.solver_seconds > 0
+    runs = [SimulatedSession(new_library("np"), _ctx(("hut",)), config).run() for _ in range(2)]
+    assert runs[0].solver_seconds == runs[1].solver_seconds == result.solver_seconds
