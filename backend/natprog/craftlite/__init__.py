@@ -1,7 +1,7 @@
 """CraftLite: 29 items, random recipe books, two input slots, unlimited raw materials."""
 
 from natprog.craftlite.books import ALL_A, RecipeBook, book
-from natprog.craftlite.context import GOALS_PER_CONTEXT, Context, context
+from natprog.craftlite.context import GOALS_PER_CONTEXT, Context, context, generation_seed
 from natprog.craftlite.curriculum import craftable_inputs, curriculum, hint_for
 from natprog.craftlite.items import (
     CRAFTABLE,
@@ -53,6 +53,7 @@ __all__ = [
     "context",
     "craftable_inputs",
     "curriculum",
+    "generation_seed",
     "hint_for",
     "is_action",
     "is_raw",

@@ -34,6 +34,12 @@ class Context:
         }
 
 
+def generation_seed(base_seed: int, batch: int, generation: int) -> int:
+    """The seed of generation g of batch b: shared by every chain (condition) of the batch,
+    simulated or real, so generation g of each has the same goals and book."""
+    return base_seed * 1_000_000 + batch * 1_000 + generation
+
+
 def context(seed: int, r: float, n_goals: int = GOALS_PER_CONTEXT) -> Context:
     """The context of `seed`: an empty inventory, `book(seed, r)` and `n_goals` leaf goals."""
     if not 1 <= n_goals <= len(LEAF_ITEMS):

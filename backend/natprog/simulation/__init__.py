@@ -1,6 +1,7 @@
 """The simulated study of the paper: idealised users teaching DS and NP along chains."""
 
-from natprog.simulation.design import ChainSpec, generation_seed, run_chain
+from natprog.craftlite import generation_seed
+from natprog.simulation.design import ChainSpec, run_chain
 from natprog.simulation.runner import Design, check_writable, run_design, write_results
 from natprog.simulation.user import SessionConfig, SessionResult, SimulatedSession
 

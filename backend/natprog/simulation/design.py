@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 
-from natprog.craftlite import CRAFTABLE, RULES, context
+from natprog.craftlite import CRAFTABLE, RULES, context, generation_seed
 from natprog.simulation.user import SessionConfig, SimulatedSession
 from natprog.systems import new_library
 
@@ -33,11 +33,6 @@ class ChainSpec:
     generations: int
     base_seed: int
     config: SessionConfig
-
-
-def generation_seed(base_seed: int, batch: int, generation: int) -> int:
-    """The seed of generation g of batch b: shared by every chain of the batch."""
-    return base_seed * 1_000_000 + batch * 1_000 + generation
 
 
 def all_hints() -> list[str]:

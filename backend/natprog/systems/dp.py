@@ -20,6 +20,7 @@ from natprog.craftlite import (
 )
 
 MAX_EXPANDED_ACTIONS = 10_000
+MAX_NESTING = 20
 MAX_NAME_CHARS = 64
 
 
@@ -98,13 +99,17 @@ class DPLibrary:
             raise DPError(f"macro {name!r} has no steps")
         if name in steps:
             raise DPError(f"macro {name!r} calls itself: that would never finish")
-        self.expand(steps)
+        self.expand(steps, inside=name)
         macro = Macro(name, tuple(s.strip() for s in steps), dict(meta or {}))
         self.macros[name] = macro
         return macro
 
-    def expand(self, steps: list[str]) -> list[tuple[int, int]]:
-        """`(top-level step index, action code)` for every action the steps expand to."""
+    def expand(self, steps: list[str], inside: str | None = None) -> list[tuple[int, int]]:
+        """`(top-level step index, action code)` for every action the steps expand to.
+
+        `inside` names the macro these steps are the body of, so that its own level counts
+        towards the nesting limit exactly as when it is run.
+        """
         out: list[tuple[int, int]] = []
 
         def visit(step: str, top: int, path: tuple[str, ...]) -> None:
@@ -119,6 +124,8 @@ class DPLibrary:
             if step in path:
                 cycle = " → ".join((*path[path.index(step) :], step))
                 raise DPError(f"macro cycle: {cycle}")
+            if len(path) == MAX_NESTING:
+                raise DPError(f"macros nest deeper than {MAX_NESTING} levels (via {path[0]!r})")
             macro = self.macros.get(step)
             if macro is None:
                 raise DPError(f"unknown step {step!r}: not an action and no macro has that name")
@@ -126,7 +133,7 @@ class DPLibrary:
                 visit(s, top, (*path, step))
 
         for i, s in enumerate(steps):
-            visit(s, i, ())
+            visit(s, i, () if inside is None else (inside,))
         return out
 
     def run(self, book: RecipeBook, state: State, steps: list[str]) -> RunResult:

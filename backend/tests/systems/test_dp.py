@@ -78,3 +78,13 @@ def test_json_round_trip_is_lossless() -> None:
     lib.define("meta", ["plank"], meta={"session": 3})
     again = library_from_json(lib.to_json())
     assert again.to_json() == lib.to_json()
+
+
+def test_nesting_deeper_than_twenty_is_refused() -> None:
+    lib = DPLibrary()
+    lib.define("m0", ["input wood", "clear"])
+    for i in range(1, 20):
+        lib.define(f"m{i}", [f"m{i - 1}"])
+    assert lib.run(ALL_A, EMPTY, ["m19"]).ok  # m19 → … → m0: 20 levels
+    with pytest.raises(DPError, match="deeper than 20"):
+        lib.define("m20", ["m19"])

@@ -1,0 +1,1 @@
+"""The study server's HTTP API (FastAPI): thin routers over `natprog.study`."""

@@ -1,0 +1,1 @@
+"""The routers: health, participant entry and session, experimenter administration."""

@@ -1,0 +1,133 @@
+"""The experimenter API, behind the admin token."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, Depends, Query, Response
+from sqlalchemy import select
+
+from natprog.api.deps import DbDep, ServicesDep, require_admin
+from natprog.api.schemas import LaunchBody, StatusBody
+from natprog.db.models import Event, Experiment, StudySession
+from natprog.study import experiments, results, slots
+from natprog.study.config import ExperimentConfig
+from natprog.study.errors import NotFound
+from natprog.study.prolific import participant_url
+
+router = APIRouter(prefix="/api/admin", tags=["admin"], dependencies=[Depends(require_admin)])
+
+
+def _links(services: ServicesDep, experiment_id: str) -> dict[str, str]:
+    base = services.settings.public_base_url.rstrip("/")
+    return {
+        "participant_url": participant_url(base, experiment_id),
+        "admin_url": f"{base}/admin/experiments/{experiment_id}",
+    }
+
+
+@router.post("/experiments", status_code=201)
+def create_experiment(config: ExperimentConfig, db: DbDep, services: ServicesDep) -> dict[str, Any]:
+    experiment = experiments.create(db, config)
+    return {**experiments.summary(experiment), **_links(services, experiment.id)}
+
+
+@router.get("/experiments")
+def list_experiments(db: DbDep, services: ServicesDep) -> list[dict[str, Any]]:
+    rows = db.scalars(select(Experiment).order_by(Experiment.created_at.desc())).all()
+    return [{**experiments.summary(e), **_links(services, e.id)} for e in rows]
+
+
+@router.get("/experiments/{experiment_id}")
+def get_experiment(experiment_id: str, db: DbDep, services: ServicesDep) -> dict[str, Any]:
+    experiment = experiments.get(db, experiment_id)
+    return {**experiments.summary(experiment), **_links(services, experiment.id)}
+
+
+@router.post("/experiments/{experiment_id}/launch")
+def launch(experiment_id: str, body: LaunchBody, db: DbDep) -> dict[str, Any]:
+    experiment = experiments.get(db, experiment_id)
+    batches = experiments.launch(db, experiment, body.batches)
+    return {"batches": [b.index for b in batches], "status": experiment.status}
+
+
+@router.post("/experiments/{experiment_id}/status")
+def set_status(experiment_id: str, body: StatusBody, db: DbDep) -> dict[str, Any]:
+    experiment = experiments.set_status(db, experiments.get(db, experiment_id), body.status)
+    return experiments.summary(experiment)
+
+
+@router.get("/experiments/{experiment_id}/grid")
+def grid(experiment_id: str, db: DbDep) -> dict[str, Any]:
+    return experiments.status_grid(db, experiments.get(db, experiment_id))
+
+
+@router.get("/experiments/{experiment_id}/results")
+def get_results(experiment_id: str, db: DbDep) -> dict[str, Any]:
+    experiments.get(db, experiment_id)
+    return results.results(db, experiment_id)
+
+
+@router.post("/slots/{slot_id}/fail")
+def fail_slot(slot_id: int, db: DbDep) -> dict[str, Any]:
+    return slots.fail(db, slot_id)
+
+
+@router.post("/slots/{slot_id}/reopen")
+def reopen_slot(slot_id: int, db: DbDep) -> dict[str, Any]:
+    return slots.reopen(db, slot_id)
+
+
+@router.get("/sessions/{session_id}/events")
+def session_events(session_id: int, db: DbDep) -> dict[str, Any]:
+    session = db.get(StudySession, session_id)
+    if session is None:
+        raise NotFound(f"no session {session_id}")
+    rows = db.scalars(select(Event).where(Event.session_id == session_id).order_by(Event.id)).all()
+    return {
+        "session": {
+            "id": session.id,
+            "status": session.status,
+            "phase": session.phase,
+            "condition": session.condition,
+            "generation": session.generation,
+            "built": session.built,
+            "submissions": session.submissions,
+        },
+        "events": [
+            {
+                "id": e.id,
+                "kind": e.kind,
+                "payload": e.payload,
+                "server_time": e.server_time.isoformat(),
+                "session_time": e.session_time,
+            }
+            for e in rows
+        ],
+    }
+
+
+@router.get("/experiments/{experiment_id}/export")
+def export(experiment_id: str, db: DbDep, pseudonymise: bool = Query(False)) -> Response:
+    from natprog.study.export import export_zip
+
+    experiments.get(db, experiment_id)
+    data = export_zip(db, experiment_id, pseudonymise=pseudonymise)
+    suffix = "-pseudonymised" if pseudonymise else ""
+    return Response(
+        data,
+        media_type="application/zip",
+        headers={"Content-Disposition": f'attachment; filename="{experiment_id}{suffix}.zip"'},
+    )
+
+
+@router.get("/experiments/{experiment_id}/bonus.csv")
+def bonus(experiment_id: str, db: DbDep, pseudonymise: bool = Query(False)) -> Response:
+    from natprog.study.export import bonus_csv_for
+
+    experiments.get(db, experiment_id)
+    return Response(
+        bonus_csv_for(db, experiment_id, pseudonymise=pseudonymise),
+        media_type="text/csv",
+        headers={"Content-Disposition": f'attachment; filename="{experiment_id}-bonus.csv"'},
+    )

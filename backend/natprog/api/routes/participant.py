@@ -1,0 +1,153 @@
+"""The participant API: entry from a Prolific link, then everything a session does.
+
+Every route that changes something returns only after its change and its event are
+committed (see `natprog.study.sessions`).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from fastapi import APIRouter, status
+
+from natprog.api.deps import DbDep, ParticipantDep, ServicesDep
+from natprog.api.schemas import (
+    EnterBody,
+    FinishBody,
+    HintBody,
+    JobBody,
+    PhaseBody,
+    ProgramBody,
+    TeachBody,
+    UiEventBody,
+)
+from natprog.study import assignment, events, experiments, search_jobs, sessions
+from natprog.study.errors import Invalid
+from natprog.study.prolific import completion_url
+
+router = APIRouter(tags=["participant"])
+MAX_EVENT_BYTES = 10_000
+
+
+@router.get("/api/experiments/{experiment_id}/public")
+def public_info(experiment_id: str, db: DbDep) -> dict[str, Any]:
+    """What the entry page may show before a participant has a session."""
+    experiment = experiments.get(db, experiment_id)
+    config = experiments.config_of(experiment)
+    return {
+        "id": experiment.id,
+        "status": experiment.status,
+        "session_minutes": config.session_minutes,
+        "bonus_per_goal": config.bonus_per_goal,
+        "goals_per_generation": config.goals_per_generation,
+    }
+
+
+@router.post("/api/experiments/{experiment_id}/enter")
+def enter(experiment_id: str, body: EnterBody, db: DbDep) -> dict[str, Any]:
+    entry = assignment.enter(db, experiment_id, body.prolific_pid, body.study_id, body.session_id)
+    data: dict[str, Any] = {"status": entry.kind, "message": entry.message}
+    if entry.kind == "session":
+        data.update(token=entry.token, session_id=entry.session_id, resumed=entry.resumed)
+    else:
+        data.update(
+            retry_after=entry.retry_after,
+            completion_code=entry.completion_code,
+            redirect_url=completion_url(entry.completion_code) if entry.completion_code else None,
+        )
+    return data
+
+
+@router.get("/api/session")
+def get_session(session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+    return sessions.view(db, session)
+
+
+@router.post("/api/session/phase")
+def set_phase(body: PhaseBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+    sessions.advance(db, session, body.phase, body.agree)
+    return sessions.view(db, session)
+
+
+@router.post("/api/session/finish")
+def finish(body: FinishBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+    return sessions.finish(db, session, body.answers)
+
+
+@router.post("/api/session/dp/run")
+def dp_run(body: ProgramBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+    result = sessions.dp_run(db, session, body.program)
+    return {**result, "session": sessions.view(db, session)}
+
+
+@router.post("/api/session/dp/teach")
+def dp_teach(body: TeachBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+    macro = sessions.dp_teach(db, session, body.name, body.program)
+    return {"macro": macro, "session": sessions.view(db, session)}
+
+
+@router.post("/api/session/jobs", status_code=status.HTTP_202_ACCEPTED)
+def submit_job(
+    body: JobBody, session: ParticipantDep, db: DbDep, services: ServicesDep
+) -> dict[str, Any]:
+    similarity = services.similarity if services.settings.embeddings else None
+    job = search_jobs.submit(db, services.runner, session, body.goal, body.hint, similarity)
+    return search_jobs.view(job)
+
+
+@router.get("/api/session/jobs/{job_id}")
+def get_job(job_id: str, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+    return search_jobs.get(db, session, job_id)
+
+
+@router.post("/api/session/jobs/{job_id}/cancel")
+def cancel_job(
+    job_id: str, session: ParticipantDep, db: DbDep, services: ServicesDep
+) -> dict[str, Any]:
+    return search_jobs.cancel(db, services.runner, session, job_id)
+
+
+@router.post("/api/session/suggest-goal")
+def suggest_goal(
+    body: HintBody, session: ParticipantDep, db: DbDep, services: ServicesDep
+) -> dict[str, Any]:
+    """The item whose name is most like the hint, for a search problem given without a goal."""
+    sessions.require_active(session)
+    if services.settings.embeddings:
+        from natprog.embeddings import suggest_goal as by_embedding
+
+        goal = by_embedding(body.hint)
+    else:
+        goal = _by_words(body.hint)
+    sessions.touch(session)
+    events.log(
+        db, session.experiment_id, "goal_suggested", {"hint": body.hint, "goal": goal}, session
+    )
+    db.commit()
+    return {"goal": goal, "hint": body.hint}
+
+
+def _by_words(hint: str) -> str:
+    """Without the model: the craftable item named in the hint, longest name first."""
+    from natprog.craftlite import CRAFTABLE
+
+    text = hint.lower().replace(" ", "_")
+    for item in sorted(CRAFTABLE, key=len, reverse=True):
+        if item in text:
+            return item
+    raise Invalid("no item name found in the hint: choose the goal yourself")
+
+
+@router.post("/api/session/events")
+def ui_event(body: UiEventBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+    if len(json.dumps(body.payload)) > MAX_EVENT_BYTES:
+        raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
+    sessions.record_ui_event(db, session, body.kind, body.payload)
+    return {"ok": True}
+
+
+@router.post("/api/session/heartbeat")
+def heartbeat(session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+    sessions.heartbeat(db, session)
+    return {"ok": True, "seconds_left": sessions.seconds_left(session), "phase": session.phase}

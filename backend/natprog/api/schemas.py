@@ -1,0 +1,60 @@
+"""Request bodies: pydantic checks shapes and sizes so routers see only well-formed input."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from natprog.study.sessions import MAX_PROGRAM_STEPS
+from natprog.systems.steps import MAX_HINT_CHARS
+
+
+class Body(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class EnterBody(Body):
+    prolific_pid: str = Field(alias="PROLIFIC_PID", max_length=64)
+    study_id: str = Field(alias="STUDY_ID", max_length=64)
+    session_id: str = Field(alias="SESSION_ID", max_length=64)
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+
+class PhaseBody(Body):
+    phase: Literal["consent", "instructions", "task", "questionnaire"]
+    agree: bool | None = None
+
+
+class FinishBody(Body):
+    answers: dict[str, Any] = Field(default_factory=dict, max_length=50)
+
+
+class ProgramBody(Body):
+    program: list[str] = Field(min_length=1, max_length=MAX_PROGRAM_STEPS)
+
+
+class TeachBody(ProgramBody):
+    name: str = Field(min_length=1, max_length=64)
+
+
+class JobBody(Body):
+    goal: str = Field(min_length=1, max_length=40)
+    hint: str = Field(min_length=1, max_length=MAX_HINT_CHARS)
+
+
+class HintBody(Body):
+    hint: str = Field(min_length=1, max_length=MAX_HINT_CHARS)
+
+
+class UiEventBody(Body):
+    kind: str = Field(min_length=1, max_length=40)
+    payload: dict[str, Any] = Field(default_factory=dict)
+
+
+class LaunchBody(Body):
+    batches: int = Field(ge=1, le=100)
+
+
+class StatusBody(Body):
+    status: Literal["live", "paused", "finished"]

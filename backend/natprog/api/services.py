@@ -1,0 +1,105 @@
+"""What the API process holds for its lifetime: the database, the job runner, embeddings, and
+the background loops (lease sweeper, job watcher)."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Mapping
+
+from sqlalchemy import select
+from sqlalchemy.engine import Engine
+from sqlalchemy.orm import sessionmaker
+
+from natprog.db import make_engine, session_factory
+from natprog.db.models import PlannerJob, StudySession, utcnow
+from natprog.jobs import JobRunner, LocalProcessRunner
+from natprog.settings import Settings
+from natprog.study import search_jobs, sessions
+
+log = logging.getLogger("natprog.api")
+WATCH_SECONDS = 0.05  # how often cancel requests made through any API process are noticed
+
+
+class Services:
+    def __init__(self, settings: Settings, runner: JobRunner | None = None) -> None:
+        self.settings = settings
+        self.engine: Engine = make_engine(settings.database_url)
+        self.sessions: sessionmaker = session_factory(self.engine)
+        self.admin_token = settings.resolved_admin_token()
+        self.runner: JobRunner = runner or LocalProcessRunner(workers=settings.workers)
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+
+    # -- lifecycle ------------------------------------------------------------------------
+    def start(self) -> None:
+        with self.sessions() as db:
+            orphans = search_jobs.recover_orphans(db)
+        if orphans:
+            log.warning("marked %d jobs of a previous run as failed", orphans)
+        self.runner.start(
+            search_jobs.make_callback(self.sessions),
+            on_start=search_jobs.make_start_callback(self.sessions),
+        )
+        for target in (self._sweep_loop, self._watch_loop):
+            thread = threading.Thread(target=target, name=target.__name__, daemon=True)
+            thread.start()
+            self._threads.append(thread)
+        if self.settings.embeddings:
+            threading.Thread(
+                target=self._warm_embeddings, name="warm-embeddings", daemon=True
+            ).start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        for thread in self._threads:
+            thread.join(timeout=5)
+        self.runner.shutdown()
+        self.engine.dispose()
+
+    # -- embeddings -----------------------------------------------------------------------
+    def similarity(self, query: str, texts: list[str]) -> Mapping[str, float]:
+        from natprog.embeddings import default_embedder
+
+        return default_embedder().similarity_map(query, texts)
+
+    def _warm_embeddings(self) -> None:
+        """Load the model now, off the request path, so the first search does not wait 5 s."""
+        try:
+            from natprog.embeddings import default_embedder
+
+            default_embedder().model  # noqa: B018 -- the property loads it
+        except Exception:  # the server still works: searches fall back to the naive proposer
+            log.exception("could not load the embedding model")
+
+    # -- background loops -----------------------------------------------------------------
+    def _sweep_loop(self) -> None:
+        while not self._stop.wait(self.settings.sweep_seconds):
+            try:
+                with self.sessions() as db:
+                    n = sessions.expire_leases(db)
+                if n:
+                    log.info("expired %d leases", n)
+            except Exception:
+                log.exception("lease sweep failed")
+
+    def _watch_loop(self) -> None:
+        """Relay cancel requests made through any API process, and time running out, to the
+        runner."""
+        while not self._stop.wait(WATCH_SECONDS):
+            active = self.runner.active()
+            if not active:
+                continue
+            try:
+                with self.sessions() as db:
+                    rows = db.execute(
+                        select(PlannerJob, StudySession.task_ends_at)
+                        .join(StudySession, StudySession.id == PlannerJob.session_id)
+                        .where(PlannerJob.id.in_(active))
+                    ).all()
+                    now = utcnow()
+                    for job, ends in rows:
+                        if job.cancel_requested or (ends is not None and ends < now):
+                            self.runner.cancel(job.id)
+            except Exception:
+                log.exception("job watch failed")

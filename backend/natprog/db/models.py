@@ -1,0 +1,210 @@
+"""The study model (DESIGN.md §6) as tables.
+
+Experiments hold their settings as JSON (validated by `study.config.ExperimentConfig`), so a
+new setting needs no migration. Events are append-only: nothing updates or deletes them.
+Library entries keep the generation and session that added them; a session's additions are
+'staged' until it completes ('committed') or is abandoned ('discarded').
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    String,
+    Text,
+    TypeDecorator,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import Mapped, mapped_column, relationship
+
+from natprog.db.base import Base
+
+# BIGINT keys on Postgres, INTEGER on SQLite (where only INTEGER PRIMARY KEY autoincrements).
+Id = BigInteger().with_variant(Integer(), "sqlite")
+
+
+class UTCDateTime(TypeDecorator[datetime]):
+    """Aware UTC datetimes on every database: SQLite keeps no time zone and returns naive
+    values, which could not be compared with the server's clock."""
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: datetime | None, dialect: object) -> datetime | None:
+        if value is not None and value.tzinfo is None:
+            raise ValueError("naive datetime: use natprog.db.models.utcnow()")
+        return None if value is None else value.astimezone(UTC)
+
+    def process_result_value(self, value: datetime | None, dialect: object) -> datetime | None:
+        if value is None:
+            return None
+        return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+class Experiment(Base):
+    __tablename__ = "experiments"
+
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    config: Mapped[dict[str, Any]] = mapped_column(JSON)
+    status: Mapped[str] = mapped_column(String(16), default="draft")  # draft|live|paused|finished
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+
+    batches: Mapped[list[Batch]] = relationship(back_populates="experiment", order_by="Batch.index")
+
+
+class Batch(Base):
+    __tablename__ = "batches"
+    __table_args__ = (UniqueConstraint("experiment_id", "index"),)
+
+    id: Mapped[int] = mapped_column(Id, primary_key=True, autoincrement=True)
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
+    index: Mapped[int] = mapped_column(Integer)  # 1, 2, … within the experiment
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+
+    experiment: Mapped[Experiment] = relationship(back_populates="batches")
+    chains: Mapped[list[Chain]] = relationship(back_populates="batch", order_by="Chain.id")
+
+
+class Chain(Base):
+    __tablename__ = "chains"
+    __table_args__ = (UniqueConstraint("batch_id", "condition"),)
+
+    id: Mapped[int] = mapped_column(Id, primary_key=True, autoincrement=True)
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
+    batch_id: Mapped[int] = mapped_column(ForeignKey("batches.id"))
+    condition: Mapped[str] = mapped_column(String(8))  # dp | ds | np
+
+    batch: Mapped[Batch] = relationship(back_populates="chains")
+    slots: Mapped[list[Slot]] = relationship(back_populates="chain", order_by="Slot.generation")
+
+
+class Slot(Base):
+    """Chain × generation: open → leased → completed, or leased → abandoned → open again."""
+
+    __tablename__ = "slots"
+    __table_args__ = (UniqueConstraint("chain_id", "generation"),)
+
+    id: Mapped[int] = mapped_column(Id, primary_key=True, autoincrement=True)
+    chain_id: Mapped[int] = mapped_column(ForeignKey("chains.id"), index=True)
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
+    generation: Mapped[int] = mapped_column(Integer)
+    seed: Mapped[int] = mapped_column(BigInteger)
+    status: Mapped[str] = mapped_column(String(16), default="open")  # open|leased|completed
+    session_id: Mapped[int | None] = mapped_column(Id, nullable=True)  # the current lease
+    leased_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    completed_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    abandoned_count: Mapped[int] = mapped_column(Integer, default=0)
+
+    chain: Mapped[Chain] = relationship(back_populates="slots")
+
+
+class Participant(Base):
+    __tablename__ = "participants"
+    __table_args__ = (UniqueConstraint("experiment_id", "prolific_pid"),)
+
+    id: Mapped[int] = mapped_column(Id, primary_key=True, autoincrement=True)
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
+    prolific_pid: Mapped[str] = mapped_column(String(64))
+    study_id: Mapped[str] = mapped_column(String(64))
+    prolific_session_id: Mapped[str] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+
+
+class StudySession(Base):
+    """One participant's session in one slot, with its server-side state and timer."""
+
+    __tablename__ = "sessions"
+
+    id: Mapped[int] = mapped_column(Id, primary_key=True, autoincrement=True)
+    token: Mapped[str] = mapped_column(String(64), unique=True)
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
+    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id"), index=True)
+    slot_id: Mapped[int] = mapped_column(ForeignKey("slots.id"), index=True)
+    chain_id: Mapped[int] = mapped_column(ForeignKey("chains.id"), index=True)
+    generation: Mapped[int] = mapped_column(Integer)
+    condition: Mapped[str] = mapped_column(String(8))
+    seed: Mapped[int] = mapped_column(BigInteger)
+    status: Mapped[str] = mapped_column(String(16), default="active")  # active|completed|abandoned
+    phase: Mapped[str] = mapped_column(String(16), default="consent")
+    state: Mapped[dict[str, Any]] = mapped_column(JSON)
+    built: Mapped[list[str]] = mapped_column(JSON)
+    submissions: Mapped[int] = mapped_column(Integer, default=0)
+    library_size_start: Mapped[int] = mapped_column(Integer, default=0)
+    questionnaire: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    last_seen_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    task_started_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    task_ends_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+
+
+class Event(Base):
+    """One interaction, appended and never changed."""
+
+    __tablename__ = "events"
+    __table_args__ = (Index("ix_events_experiment_time", "experiment_id", "id"),)
+
+    id: Mapped[int] = mapped_column(Id, primary_key=True, autoincrement=True)
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"))
+    session_id: Mapped[int | None] = mapped_column(
+        ForeignKey("sessions.id"), index=True, nullable=True
+    )
+    kind: Mapped[str] = mapped_column(String(40))
+    payload: Mapped[dict[str, Any]] = mapped_column(JSON)
+    server_time: Mapped[datetime] = mapped_column(UTCDateTime())
+    session_time: Mapped[float | None] = mapped_column(Float, nullable=True)  # s since task start
+
+
+class LibraryEntry(Base):
+    """One entry of a chain's library, in the system's own JSON form (`entry`)."""
+
+    __tablename__ = "library_entries"
+    __table_args__ = (Index("ix_library_chain_status", "chain_id", "status", "id"),)
+
+    id: Mapped[int] = mapped_column(Id, primary_key=True, autoincrement=True)
+    chain_id: Mapped[int] = mapped_column(ForeignKey("chains.id"))
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id"), index=True)
+    generation: Mapped[int] = mapped_column(Integer)
+    system: Mapped[str] = mapped_column(String(8))
+    status: Mapped[str] = mapped_column(String(16), default="staged")  # staged|committed|discarded
+    entry: Mapped[dict[str, Any]] = mapped_column(JSON)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+
+
+class PlannerJob(Base):
+    """A DS/NP search: its state lives here so any API process can answer a poll."""
+
+    __tablename__ = "planner_jobs"
+
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id"), index=True)
+    status: Mapped[str] = mapped_column(
+        String(16)
+    )  # queued|running|solved|failed|timeout|cancelled|error
+    goal: Mapped[str] = mapped_column(String(32))
+    hint: Mapped[str] = mapped_column(Text)
+    system: Mapped[str] = mapped_column(String(8))
+    proposer: Mapped[str] = mapped_column(String(16))
+    cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    seconds: Mapped[float | None] = mapped_column(Float, nullable=True)

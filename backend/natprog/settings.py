@@ -1,0 +1,45 @@
+"""The study server's settings: one object, read from environment variables.
+
+Defaults give the embedded set-up (`make run`): a SQLite file under ./data and a local pool of
+planner workers. Production sets DATABASE_URL to Postgres and a fixed admin token.
+"""
+
+from __future__ import annotations
+
+import secrets
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="", extra="ignore")
+
+    database_url: str = Field(default="sqlite:///./data/natprog.db", alias="DATABASE_URL")
+    admin_token: str = Field(default="", alias="NATPROG_ADMIN_TOKEN")
+    public_base_url: str = Field(default="http://127.0.0.1:8000", alias="NATPROG_PUBLIC_URL")
+    workers: int = Field(default=2, ge=1, le=64, alias="NATPROG_WORKERS")
+    data_dir: Path = Field(default=Path("./data"), alias="NATPROG_DATA_DIR")
+    sweep_seconds: float = Field(default=15.0, gt=0, alias="NATPROG_SWEEP_SECONDS")
+    # Off in tests that do not need the model: the distance proposer then falls back to naive.
+    embeddings: bool = Field(default=True, alias="NATPROG_EMBEDDINGS")
+
+    def resolved_admin_token(self) -> str:
+        """The admin token: the configured one, else one generated once and kept in data_dir."""
+        if self.admin_token:
+            return self.admin_token
+        path = self.data_dir / "admin_token"
+        if path.exists():
+            return path.read_text().strip()
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        token = secrets.token_urlsafe(24)
+        path.write_text(token)
+        path.chmod(0o600)
+        return token
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

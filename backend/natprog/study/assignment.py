@@ -1,0 +1,217 @@
+"""Assigning Prolific participants to slots, atomically.
+
+Every entry into an experiment takes a lock on the experiment's row (Postgres: SELECT … FOR
+UPDATE; SQLite: the database write lock that every transaction takes up front), so two
+participants entering at once can never lease the same slot, and a PID is checked and
+inserted under the same lock, so it can never take part twice.
+"""
+
+from __future__ import annotations
+
+import re
+import secrets
+from collections import Counter
+from dataclasses import dataclass
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from natprog.craftlite import EMPTY
+from natprog.db.models import (
+    Batch,
+    Chain,
+    Experiment,
+    LibraryEntry,
+    Participant,
+    Slot,
+    StudySession,
+    utcnow,
+)
+from natprog.study import events
+from natprog.study.config import ExperimentConfig
+from natprog.study.errors import Invalid, NotFound
+
+PROLIFIC_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+WAIT_SECONDS = 15
+
+
+@dataclass(frozen=True)
+class Entry:
+    """What a participant entering gets: a session, or an answer to wait, or no place."""
+
+    kind: str  # session | wait | no_place | expired
+    token: str | None = None
+    session_id: int | None = None
+    resumed: bool = False
+    completion_code: str | None = None
+    retry_after: int | None = None
+    message: str = ""
+
+
+def _check_id(name: str, value: str) -> str:
+    if not PROLIFIC_ID.match(value or ""):
+        raise Invalid(f"{name} is missing or malformed: 1–64 letters, digits, '_' or '-'")
+    return value
+
+
+def _lock_experiment(db: Session, experiment_id: str) -> Experiment:
+    experiment = db.scalars(
+        select(Experiment).where(Experiment.id == experiment_id).with_for_update()
+    ).first()
+    if experiment is None:
+        raise NotFound(f"no experiment {experiment_id!r}")
+    return experiment
+
+
+def _free_slot(db: Session, experiment: Experiment) -> tuple[Slot | None, bool]:
+    """The slot to lease, and whether any chain is still unfinished.
+
+    Only the lowest uncompleted generation of a chain can be leased. Among those that are
+    open, the least advanced chain wins; ties go to the condition with fewest sessions so
+    far (balancing conditions), then to the earliest batch.
+    """
+    rows = db.execute(
+        select(Slot, Chain.condition, Batch.index)
+        .join(Chain, Chain.id == Slot.chain_id)
+        .join(Batch, Batch.id == Chain.batch_id)
+        .where(Slot.experiment_id == experiment.id, Slot.status != "completed")
+        .order_by(Slot.chain_id, Slot.generation)
+    ).all()
+    lowest: dict[int, tuple[Slot, str, int]] = {}
+    for slot, condition, batch in rows:
+        lowest.setdefault(slot.chain_id, (slot, condition, batch))
+    per_condition = Counter(
+        dict(
+            db.execute(
+                select(StudySession.condition, func.count())
+                .where(
+                    StudySession.experiment_id == experiment.id, StudySession.status != "abandoned"
+                )
+                .group_by(StudySession.condition)
+            ).all()
+        )
+    )
+    open_ = [(s, c, b) for s, c, b in lowest.values() if s.status == "open"]
+    if not open_:
+        return None, bool(lowest)
+    slot, _, _ = min(
+        open_, key=lambda x: (x[0].generation, per_condition[x[1]], x[2], x[0].chain_id)
+    )
+    return slot, True
+
+
+def enter(
+    db: Session, experiment_id: str, prolific_pid: str, study_id: str, prolific_session_id: str
+) -> Entry:
+    pid = _check_id("PROLIFIC_PID", prolific_pid)
+    _check_id("STUDY_ID", study_id)
+    _check_id("SESSION_ID", prolific_session_id)
+    experiment = _lock_experiment(db, experiment_id)
+    config = ExperimentConfig.model_validate(experiment.config)
+    participant = db.scalars(
+        select(Participant).where(
+            Participant.experiment_id == experiment.id, Participant.prolific_pid == pid
+        )
+    ).first()
+    if participant is not None:
+        session = db.scalars(
+            select(StudySession)
+            .where(StudySession.participant_id == participant.id)
+            .order_by(StudySession.id.desc())
+        ).first()
+        if session is not None and session.status != "abandoned":
+            events.log(db, experiment.id, "session_resumed", {"prolific_pid": pid}, session)
+            db.commit()
+            return Entry("session", session.token, session.id, resumed=True)
+        db.commit()
+        return Entry(
+            "expired",
+            completion_code=config.no_place_code,
+            message="your session expired after a long time without activity; "
+            "thank you for your time",
+        )
+    if experiment.status == "paused":
+        db.commit()
+        return Entry(
+            "wait",
+            retry_after=WAIT_SECONDS,
+            completion_code=config.no_place_code,
+            message="the study is paused; please wait a moment",
+        )
+    if experiment.status != "live":
+        db.commit()
+        return Entry(
+            "no_place",
+            completion_code=config.no_place_code,
+            message="this study is not taking participants",
+        )
+    slot, unfinished = _free_slot(db, experiment)
+    if slot is None:
+        kind = "wait" if unfinished else "no_place"
+        events.log(db, experiment.id, f"entry_{kind}", {"prolific_pid": pid})
+        db.commit()
+        if kind == "wait":
+            return Entry(
+                "wait",
+                retry_after=WAIT_SECONDS,
+                completion_code=config.no_place_code,
+                message="all places are taken right now; one may free up soon",
+            )
+        return Entry(
+            "no_place",
+            completion_code=config.no_place_code,
+            message="all places in this study are filled",
+        )
+    now = utcnow()
+    participant = Participant(
+        experiment_id=experiment.id,
+        prolific_pid=pid,
+        study_id=study_id,
+        prolific_session_id=prolific_session_id,
+        created_at=now,
+    )
+    db.add(participant)
+    db.flush()
+    chain = db.get(Chain, slot.chain_id)
+    assert chain is not None
+    library_size = db.scalar(
+        select(func.count(LibraryEntry.id)).where(
+            LibraryEntry.chain_id == chain.id, LibraryEntry.status == "committed"
+        )
+    )
+    session = StudySession(
+        token=secrets.token_urlsafe(32),
+        experiment_id=experiment.id,
+        participant_id=participant.id,
+        slot_id=slot.id,
+        chain_id=chain.id,
+        generation=slot.generation,
+        condition=chain.condition,
+        seed=slot.seed,
+        status="active",
+        phase="consent",
+        state=EMPTY.to_json(),
+        built=[],
+        submissions=0,
+        library_size_start=library_size or 0,
+        created_at=now,
+        last_seen_at=now,
+    )
+    db.add(session)
+    db.flush()
+    slot.status, slot.session_id, slot.leased_at = "leased", session.id, now
+    events.log(
+        db,
+        experiment.id,
+        "slot_leased",
+        {
+            "prolific_pid": pid,
+            "slot_id": slot.id,
+            "chain_id": chain.id,
+            "generation": slot.generation,
+            "condition": chain.condition,
+        },
+        session,
+    )
+    db.commit()
+    return Entry("session", session.token, session.id)

@@ -1,0 +1,31 @@
+"""Errors of the study layer, each mapped by the API to one HTTP status with its message."""
+
+
+class StudyError(Exception):
+    status = 400
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+        self.message = message
+
+
+class NotFound(StudyError):
+    status = 404
+
+
+class Conflict(StudyError):
+    """The request is valid but not now: wrong phase, a job already running, time is up."""
+
+    status = 409
+
+
+class Invalid(StudyError):
+    status = 422
+
+
+class Forbidden(StudyError):
+    status = 403
+
+
+class Unauthorized(StudyError):
+    status = 401

@@ -1,0 +1,174 @@
+"""Creating, launching and watching experiments."""
+
+from __future__ import annotations
+
+import secrets
+from typing import Any
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from natprog.craftlite import generation_seed
+from natprog.db.models import Batch, Chain, Experiment, Participant, Slot, StudySession, utcnow
+from natprog.study import events
+from natprog.study.config import ExperimentConfig
+from natprog.study.errors import Conflict, NotFound
+
+STATUSES = ("draft", "live", "paused", "finished")
+TRANSITIONS = {
+    "live": {"draft", "paused"},
+    "paused": {"live"},
+    "finished": {"draft", "live", "paused"},
+}
+
+
+def config_of(experiment: Experiment) -> ExperimentConfig:
+    return ExperimentConfig.model_validate(experiment.config)
+
+
+def get(db: Session, experiment_id: str) -> Experiment:
+    experiment = db.get(Experiment, experiment_id)
+    if experiment is None:
+        raise NotFound(f"no experiment {experiment_id!r}")
+    return experiment
+
+
+def create(db: Session, config: ExperimentConfig) -> Experiment:
+    experiment = Experiment(
+        id=secrets.token_hex(5),
+        name=config.name,
+        config=config.model_dump(mode="json"),
+        status="draft",
+        created_at=utcnow(),
+    )
+    db.add(experiment)
+    db.flush()
+    events.log(db, experiment.id, "experiment_created", {"config": experiment.config})
+    db.commit()
+    return experiment
+
+
+def launch(db: Session, experiment: Experiment, batches: int) -> list[Batch]:
+    """Add `batches` batches (one chain per condition, seed-matched) and make it live."""
+    if experiment.status == "finished":
+        raise Conflict("the experiment is finished: no batches can be added")
+    if not 1 <= batches <= 100:
+        raise Conflict("launch between 1 and 100 batches at a time")
+    config = config_of(experiment)
+    first = (
+        db.scalar(select(func.max(Batch.index)).where(Batch.experiment_id == experiment.id)) or 0
+    ) + 1
+    now = utcnow()
+    created = []
+    for index in range(first, first + batches):
+        batch = Batch(experiment_id=experiment.id, index=index, created_at=now)
+        db.add(batch)
+        db.flush()
+        for condition in config.conditions:
+            chain = Chain(experiment_id=experiment.id, batch_id=batch.id, condition=condition)
+            db.add(chain)
+            db.flush()
+            for g in range(1, config.generations + 1):
+                seed = generation_seed(config.base_seed, index, g)
+                db.add(
+                    Slot(
+                        chain_id=chain.id,
+                        experiment_id=experiment.id,
+                        generation=g,
+                        seed=seed,
+                        status="open",
+                    )
+                )
+        created.append(batch)
+    if experiment.status in ("draft", "paused"):
+        experiment.status = "live"
+    events.log(db, experiment.id, "batches_launched", {"batches": [b.index for b in created]})
+    db.commit()
+    return created
+
+
+def set_status(db: Session, experiment: Experiment, status: str) -> Experiment:
+    if status not in TRANSITIONS:
+        raise Conflict(f"unknown status {status!r}")
+    if experiment.status not in TRANSITIONS[status]:
+        raise Conflict(f"an experiment that is {experiment.status} cannot become {status}")
+    if status == "live" and not db.scalar(
+        select(func.count(Batch.id)).where(Batch.experiment_id == experiment.id)
+    ):
+        raise Conflict("launch at least one batch before going live")
+    previous, experiment.status = experiment.status, status
+    events.log(db, experiment.id, "experiment_status", {"from": previous, "to": status})
+    db.commit()
+    return experiment
+
+
+def status_grid(db: Session, experiment: Experiment) -> dict[str, Any]:
+    """Chains × generations with slot states, and who is active now."""
+    chains = db.scalars(
+        select(Chain).where(Chain.experiment_id == experiment.id).order_by(Chain.batch_id, Chain.id)
+    ).all()
+    slots = db.scalars(select(Slot).where(Slot.experiment_id == experiment.id)).all()
+    by_chain: dict[int, list[Slot]] = {}
+    for slot in slots:
+        by_chain.setdefault(slot.chain_id, []).append(slot)
+    batch_index = {
+        b.id: b.index for b in db.scalars(select(Batch).where(Batch.experiment_id == experiment.id))
+    }
+    active = db.execute(
+        select(StudySession, Participant.prolific_pid)
+        .join(Participant, Participant.id == StudySession.participant_id)
+        .where(StudySession.experiment_id == experiment.id, StudySession.status == "active")
+        .order_by(StudySession.id)
+    ).all()
+    now = utcnow()
+    counts = {s: 0 for s in ("open", "leased", "completed")}
+    for slot in slots:
+        counts[slot.status] += 1
+    return {
+        "experiment": summary(experiment),
+        "counts": counts,
+        "chains": [
+            {
+                "id": c.id,
+                "batch": batch_index[c.batch_id],
+                "condition": c.condition,
+                "slots": [
+                    {
+                        "id": s.id,
+                        "generation": s.generation,
+                        "status": s.status,
+                        "session_id": s.session_id,
+                        "abandoned": s.abandoned_count,
+                    }
+                    for s in sorted(by_chain.get(c.id, []), key=lambda s: s.generation)
+                ],
+            }
+            for c in chains
+        ],
+        "active": [
+            {
+                "session_id": s.id,
+                "prolific_pid": pid,
+                "chain_id": s.chain_id,
+                "generation": s.generation,
+                "condition": s.condition,
+                "phase": s.phase,
+                "built": len(s.built),
+                "seconds_left": None
+                if s.task_ends_at is None
+                else max(0.0, round((s.task_ends_at - now).total_seconds(), 1)),
+                "last_seen_seconds": round((now - s.last_seen_at).total_seconds(), 1),
+            }
+            for s, pid in active
+        ],
+    }
+
+
+def summary(experiment: Experiment) -> dict[str, Any]:
+    return {
+        "id": experiment.id,
+        "name": experiment.name,
+        "status": experiment.status,
+        "created_at": experiment.created_at.isoformat(),
+        "config": experiment.config,
+    }

@@ -1,0 +1,139 @@
+"""What every exported column means, for the export's README.
+
+Kept apart from the models so the tables stay readable; the README's column list itself is
+generated from the models, and a test fails when a model column has no description here (or a
+description names a column that no longer exists), so the two cannot drift apart.
+"""
+
+from __future__ import annotations
+
+# Columns never exported. Tokens are credentials: with one, anyone could act as the
+# participant (and read their session) for as long as the server runs.
+EXCLUDED: dict[str, frozenset[str]] = {"sessions": frozenset({"token"})}
+
+DESCRIPTIONS: dict[str, dict[str, str]] = {
+    "experiments": {
+        "__table__": "The experiment (one row).",
+        "id": "Experiment ID, as in the participant URL and the admin console.",
+        "name": "The experimenter's name for the experiment.",
+        "config": "The full configuration (conditions, generations, session length, solver "
+        "timeout, r, goals per generation, bonus per goal, base seed, proposer, completion "
+        "codes, questionnaire); the same as `config.json`.",
+        "status": "draft, live, paused or finished, at the time of the export.",
+        "created_at": "When the experiment was created.",
+    },
+    "batches": {
+        "__table__": "Batches: one chain per condition, all sharing the per-generation seeds.",
+        "id": "Batch ID (database key).",
+        "experiment_id": "The experiment.",
+        "index": "Number of the batch within the experiment: 1, 2, … in launch order.",
+        "created_at": "When the batch was launched.",
+    },
+    "chains": {
+        "__table__": "Chains: one condition's line of generations within a batch; its library "
+        "passes from each generation to the next.",
+        "id": "Chain ID (database key).",
+        "experiment_id": "The experiment.",
+        "batch_id": "The batch (`batches.id`).",
+        "condition": "The programming system: dp (direct programming), ds (direct synthesis) "
+        "or np (natural programming).",
+    },
+    "slots": {
+        "__table__": "Slots: chain × generation, the place one participant fills.",
+        "id": "Slot ID (database key).",
+        "chain_id": "The chain (`chains.id`).",
+        "experiment_id": "The experiment.",
+        "generation": "Generation within the chain, from 1.",
+        "seed": "Seed of this generation's context (recipe book and goals); the same for "
+        "this generation in every chain of the batch.",
+        "status": "open, leased or completed at the time of the export (an abandoned lease "
+        "makes the slot open again).",
+        "session_id": "The session holding or having completed the slot (`sessions.id`); "
+        "empty while open.",
+        "leased_at": "When the current or completing lease began.",
+        "completed_at": "When the slot's session completed.",
+        "abandoned_count": "How many sessions leased this slot and were abandoned.",
+    },
+    "participants": {
+        "__table__": "Participants: one row per Prolific participant who got a place.",
+        "id": "Participant ID (database key).",
+        "experiment_id": "The experiment.",
+        "prolific_pid": "Prolific's PROLIFIC_PID (pseudonymised in the personal-data-free export).",
+        "study_id": "Prolific's STUDY_ID (pseudonymised in the personal-data-free export).",
+        "prolific_session_id": "Prolific's SESSION_ID (pseudonymised in the personal-data-free "
+        "export).",
+        "created_at": "When the participant first entered.",
+    },
+    "sessions": {
+        "__table__": "Sessions: one participant in one slot, with the final server-side state "
+        "(the session token, a credential, is not exported).",
+        "id": "Session ID (database key; `session_id` elsewhere).",
+        "token": "Not exported.",
+        "experiment_id": "The experiment.",
+        "participant_id": "The participant (`participants.id`).",
+        "slot_id": "The slot (`slots.id`).",
+        "chain_id": "The chain (`chains.id`).",
+        "generation": "The slot's generation.",
+        "condition": "The chain's condition: dp, ds or np.",
+        "seed": "Seed of the generation's context (recipe book and goals).",
+        "status": "active, completed or abandoned (lease expired after inactivity; its library "
+        "additions were discarded, its events are kept).",
+        "phase": "Last phase reached: consent, instructions, task, questionnaire or done.",
+        "state": "Final CraftLite state as JSON: inventory (item → count) and the input slots.",
+        "built": "JSON list of the goals built, in the order they were built; its length is "
+        "the score that the bonus is paid on.",
+        "submissions": "Effort: attempts to execute a program (DP runs and DS/NP searches).",
+        "library_size_start": "Committed library entries of the chain when the session began.",
+        "questionnaire": "Questionnaire answers as JSON (question id → answer); empty if not "
+        "answered.",
+        "created_at": "When the session was created (the participant got the place).",
+        "last_seen_at": "Last request from the participant.",
+        "task_started_at": "When the task's timer started.",
+        "task_ends_at": "When the task's timer ran (or would run) out.",
+        "finished_at": "When the questionnaire was submitted and the session completed.",
+    },
+    "events": {
+        "__table__": "Events: every interaction, appended and never changed (payloads also in "
+        "`events.jsonl`).",
+        "id": "Event ID; increasing in the order events were recorded.",
+        "experiment_id": "The experiment.",
+        "session_id": "The session (`sessions.id`); empty for experiment-level events.",
+        "kind": "What happened: e.g. slot_leased, phase, dp_run, dp_teach, library_add, "
+        "job_submitted, job_finished, job_cancel_requested, ui_* (interface events), "
+        "questionnaire, session_completed, session_abandoned, entry_wait, entry_no_place.",
+        "payload": "The event's details as JSON; depends on `kind`.",
+        "server_time": "Server time of the event.",
+        "session_time": "Seconds since the session's task started; empty before it started.",
+    },
+    "library_entries": {
+        "__table__": "Library entries of the experiment's chains, in the system's own form.",
+        "id": "Entry ID; a chain's entries in this order form its library.",
+        "chain_id": "The chain (`chains.id`).",
+        "session_id": "The session that added it (`sessions.id`).",
+        "generation": "Generation of the session that added it.",
+        "system": "dp (a macro), ds (a program) or np (a decomposition).",
+        "status": "staged (session still running), committed (session completed, passed on) "
+        "or discarded (session abandoned).",
+        "entry": "The entry as JSON: for dp its name and steps, for ds/np its goal, hint and "
+        "program or decomposition.",
+        "created_at": "When it was added.",
+    },
+    "planner_jobs": {
+        "__table__": "Planner jobs: DS/NP search problems the participants ran.",
+        "id": "Job ID (`job_id` in event payloads).",
+        "experiment_id": "The experiment.",
+        "session_id": "The session that submitted it (`sessions.id`).",
+        "status": "queued, running, solved, failed, timeout, cancelled or error.",
+        "goal": "The item to make.",
+        "hint": "The participant's hint text.",
+        "system": "ds or np.",
+        "proposer": "The planner's outer proposer: distance (hint similarity) or naive.",
+        "cancel_requested": "Whether the participant (or the end of the task) asked to cancel.",
+        "result": "What the search found, as JSON (actions and plan tree) when solved.",
+        "error": "Why the job ended in error, if it did.",
+        "created_at": "When it was submitted.",
+        "started_at": "When a worker started it.",
+        "finished_at": "When it ended.",
+        "seconds": "Search time reported by the worker, in seconds.",
+    },
+}

@@ -1,0 +1,240 @@
+"""DS/NP search problems as planner jobs: submit, poll, cancel, and apply what was found.
+
+The job's row is written (queued) and committed before the runner sees it, and its outcome
+is written by the runner's callback: the database is the one place any API process reads a
+job's state from. A plan found is executed on the session's state, the goals it makes are
+scored, and what the system learnt is staged in the chain's library — all in one commit.
+"""
+
+from __future__ import annotations
+
+import secrets
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session, sessionmaker
+
+from natprog.craftlite import ExecutionError, State, parse_action, require_craftable, run
+from natprog.db.models import PlannerJob, StudySession, utcnow
+from natprog.jobs import JobOutcome, JobRunner, PlanRequest
+from natprog.study import events, library_store
+from natprog.study.errors import Conflict, Invalid, NotFound
+from natprog.study.sessions import (
+    ACTIVE_JOB,
+    active_job,
+    config_for,
+    context_for,
+    record_built,
+    require_task,
+    touch,
+)
+from natprog.systems import DSLibrary, NPLibrary, PlanNode, check_hint
+
+Similarity = Callable[[str, list[str]], Mapping[str, float]]
+FINAL = ("solved", "failed", "timeout", "cancelled", "error")
+
+
+def _check(session: StudySession, goal: str, hint: str) -> tuple[str, str]:
+    if session.condition not in ("ds", "np"):
+        raise Conflict("this session uses direct programming: there are no search problems")
+    try:
+        return require_craftable(goal), check_hint(hint)
+    except ValueError as err:
+        raise Invalid(str(err)) from None
+
+
+def submit(
+    db: Session,
+    runner: JobRunner,
+    session: StudySession,
+    goal: str,
+    hint: str,
+    similarity: Similarity | None,
+) -> PlannerJob:
+    require_task(session)
+    goal, hint = _check(session, goal, hint)
+    if active_job(db, session) is not None:
+        raise Conflict("a search is already running: wait for it or cancel it first")
+    config = config_for(db, session)
+    ctx = context_for(session, config)
+    library, _ = library_store.library_for(db, session)
+    assert isinstance(library, DSLibrary | NPLibrary)
+    scores = None
+    if config.proposer == "distance" and similarity is not None and library.entries:
+        scores = dict(similarity(hint, [e.hint for e in library.entries]))
+    touch(session)
+    session.submissions += 1
+    job = PlannerJob(
+        id=secrets.token_hex(8),
+        experiment_id=session.experiment_id,
+        session_id=session.id,
+        status="queued",
+        goal=goal,
+        hint=hint,
+        system=session.condition,
+        proposer=config.proposer if scores is not None or config.proposer == "naive" else "naive",
+        created_at=utcnow(),
+    )
+    db.add(job)
+    events.log(
+        db,
+        session.experiment_id,
+        "job_submitted",
+        {"job_id": job.id, "goal": goal, "hint": hint, "library_size": len(library)},
+        session,
+    )
+    db.commit()
+    runner.submit(
+        PlanRequest(
+            job_id=job.id,
+            system=session.condition,
+            library=library.to_json(),
+            book_choice=ctx.book.choice,
+            state=session.state,
+            goal=goal,
+            hint=hint,
+            proposer=job.proposer,
+            similarity=scores,
+            timeout=min(config.solver_timeout, max(1.0, _seconds_left(session))),
+            max_len=config.max_len,
+        )
+    )
+    return job
+
+
+def _seconds_left(session: StudySession) -> float:
+    assert session.task_ends_at is not None
+    return (session.task_ends_at - utcnow()).total_seconds()
+
+
+def _job(db: Session, session: StudySession, job_id: str) -> PlannerJob:
+    job = db.get(PlannerJob, job_id)
+    if job is None or job.session_id != session.id:
+        raise NotFound(f"no job {job_id!r} in this session")
+    return job
+
+
+def view(job: PlannerJob) -> dict[str, Any]:
+    end = job.finished_at or utcnow()
+    data: dict[str, Any] = {
+        "id": job.id,
+        "status": job.status,
+        "goal": job.goal,
+        "hint": job.hint,
+        "elapsed": round((end - job.created_at).total_seconds(), 3),
+        "cancel_requested": job.cancel_requested,
+    }
+    if job.status in FINAL:
+        data["result"] = job.result
+        data["error"] = job.error
+    return data
+
+
+def get(db: Session, session: StudySession, job_id: str) -> dict[str, Any]:
+    return view(_job(db, session, job_id))
+
+
+def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -> dict[str, Any]:
+    job = _job(db, session, job_id)
+    if job.status in ACTIVE_JOB and not job.cancel_requested:
+        job.cancel_requested = True
+        touch(session)
+        events.log(db, session.experiment_id, "job_cancel_requested", {"job_id": job.id}, session)
+        db.commit()
+        runner.cancel(job.id)
+    return view(job)
+
+
+def mark_running(db: Session, job_id: str) -> None:
+    """A job the runner has started: shown as running rather than queued."""
+    job = db.get(PlannerJob, job_id)
+    if job is not None and job.status == "queued":
+        job.status, job.started_at = "running", utcnow()
+        db.commit()
+
+
+def apply_outcome(db: Session, outcome: JobOutcome) -> None:
+    """Record a finished job; when solved, execute its plan and stage what was learnt."""
+    job = db.get(PlannerJob, outcome.job_id)
+    if job is None or job.status in FINAL:
+        return
+    session = db.get(StudySession, job.session_id)
+    assert session is not None
+    now = utcnow()
+    job.status, job.result, job.error = outcome.status, outcome.result, outcome.error
+    job.finished_at, job.seconds = now, outcome.seconds
+    job.started_at = job.started_at or job.created_at
+    payload: dict[str, Any] = {
+        "job_id": job.id,
+        "status": outcome.status,
+        "seconds": outcome.seconds,
+    }
+    if outcome.error:
+        payload["error"] = outcome.error
+    if outcome.status == "solved" and outcome.result is not None:
+        payload.update(_apply_plan(db, session, job, outcome.result))
+    events.log(db, session.experiment_id, "job_finished", payload, session)
+    db.commit()
+
+
+def _apply_plan(
+    db: Session, session: StudySession, job: PlannerJob, result: dict[str, Any]
+) -> dict[str, Any]:
+    if session.status != "active" or session.phase != "task" or _seconds_left(session) < -1.0:
+        return {"applied": False, "reason": "the task had ended when the plan was found"}
+    config = config_for(db, session)
+    ctx = context_for(session, config)
+    before = State.from_json(session.state)
+    try:
+        after = run(ctx.book, before, [parse_action(a) for a in result["actions"]])
+    except (ExecutionError, ValueError) as err:
+        job.status, job.error = "error", f"the plan does not run on the current state: {err}"
+        return {"applied": False, "reason": job.error}
+    session.state = after.to_json()
+    built = record_built(session, ctx, before, after)
+    library, _ = library_store.library_for(db, session)
+    assert isinstance(library, DSLibrary | NPLibrary)
+    tree = PlanNode.from_json(result["tree"])
+    added = library.learn(tree, {"generation": session.generation, "session": session.id})
+    rows = library_store.stage(db, session, library, added)
+    if rows:
+        events.log(
+            db, session.experiment_id, "library_add", {"entries": [r.entry for r in rows]}, session
+        )
+    return {"applied": True, "built": built, "actions": len(result["actions"]), "learnt": len(rows)}
+
+
+def recover_orphans(db: Session) -> int:
+    """Jobs left queued or running by a server that stopped: their worker is gone."""
+    orphans = list(db.scalars(select(PlannerJob).where(PlannerJob.status.in_(ACTIVE_JOB))))
+    for job in orphans:
+        job.status, job.error, job.finished_at = (
+            "error",
+            "the server restarted during the search",
+            utcnow(),
+        )
+        events.log(
+            db,
+            job.experiment_id,
+            "job_finished",
+            {"job_id": job.id, "status": "error", "error": job.error},
+        )
+    db.commit()
+    return len(orphans)
+
+
+def make_start_callback(factory: sessionmaker) -> Callable[[str, int], None]:
+    def on_start(job_id: str, _pid: int) -> None:
+        with factory() as db:
+            mark_running(db, job_id)
+
+    return on_start
+
+
+def make_callback(factory: sessionmaker) -> Callable[[JobOutcome], None]:
+    def on_done(outcome: JobOutcome) -> None:
+        with factory() as db:
+            apply_outcome(db, outcome)
+
+    return on_done

@@ -1,0 +1,374 @@
+"""A participant's session: phases, the server-side timer, DP runs, UI events, finishing.
+
+Every function that changes something logs its event and commits before it returns, so an
+interaction is persisted before the API acknowledges it, and a restart loses nothing: the
+state, the timer (an absolute end time) and the library additions are all in the database.
+"""
+
+from __future__ import annotations
+
+from datetime import timedelta
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from natprog.craftlite import Context, State, context
+from natprog.db.models import Experiment, PlannerJob, Slot, StudySession, utcnow
+from natprog.study import events, library_store
+from natprog.study.config import ExperimentConfig
+from natprog.study.errors import Conflict, Invalid, Unauthorized
+from natprog.study.prolific import completion_url
+from natprog.systems import DPError, DPLibrary, Library
+
+PHASES = ("consent", "instructions", "task", "questionnaire", "done")
+MAX_PROGRAM_STEPS = 200
+UI_EVENTS = frozenset(
+    {
+        "open_recipe_book",
+        "close_recipe_book",
+        "open_library",
+        "close_library",
+        "filter_library",
+        "add_from_library",
+        "open_tutorial",
+        "tutorial_step",
+        "tutorial_done",
+        "workspace_change",
+        "goal_suggestion_accepted",
+        "goal_suggestion_rejected",
+        "page_visible",
+        "page_hidden",
+        "window_resize",
+    }
+)
+ACTIVE_JOB = ("queued", "running")
+
+
+def by_token(db: Session, token: str | None) -> StudySession:
+    if not token:
+        raise Unauthorized("missing participant token")
+    session = db.scalars(select(StudySession).where(StudySession.token == token)).first()
+    if session is None:
+        raise Unauthorized("unknown participant token")
+    return session
+
+
+def config_for(db: Session, session: StudySession) -> ExperimentConfig:
+    experiment = db.get(Experiment, session.experiment_id)
+    assert experiment is not None
+    return ExperimentConfig.model_validate(experiment.config)
+
+
+def context_for(session: StudySession, config: ExperimentConfig) -> Context:
+    return context(session.seed, config.r, config.goals_per_generation)
+
+
+def seconds_left(session: StudySession) -> float | None:
+    if session.task_ends_at is None:
+        return None
+    return max(0.0, (session.task_ends_at - utcnow()).total_seconds())
+
+
+def require_active(session: StudySession) -> None:
+    if session.status == "abandoned":
+        raise Conflict("this session expired after a long time without activity")
+    if session.status == "completed":
+        raise Conflict("this session is finished")
+
+
+def require_task(session: StudySession) -> None:
+    """Only a running task may change the state: not before it starts, not after time is up."""
+    require_active(session)
+    if session.phase != "task":
+        raise Conflict(f"the task is not running (phase: {session.phase})")
+    if (seconds_left(session) or 0.0) <= 0.0:
+        raise Conflict("time is up: the task has ended, nothing more can be run")
+
+
+def touch(session: StudySession) -> None:
+    session.last_seen_at = utcnow()
+
+
+def active_job(db: Session, session: StudySession) -> PlannerJob | None:
+    return db.scalars(
+        select(PlannerJob).where(
+            PlannerJob.session_id == session.id, PlannerJob.status.in_(ACTIVE_JOB)
+        )
+    ).first()
+
+
+def library_view(library: Library, rows: list, session: StudySession) -> list[dict[str, Any]]:
+    """The library as the participant's library browser lists it, oldest first."""
+    out = []
+    for i, row in enumerate(rows):
+        item: dict[str, Any] = {
+            "id": row.id,
+            "position": i,
+            "generation": row.generation,
+            "mine": row.session_id == session.id,
+        }
+        item.update(library_store.entry_json(library, i))
+        item.pop("meta", None)
+        out.append(item)
+    return out
+
+
+def view(db: Session, session: StudySession) -> dict[str, Any]:
+    """Everything the participant app shows, from the server's point of view."""
+    config = config_for(db, session)
+    ctx = context_for(session, config)
+    state = State.from_json(session.state)
+    library, rows = library_store.library_for(db, session)
+    job = active_job(db, session)
+    data: dict[str, Any] = {
+        "session_id": session.id,
+        "status": session.status,
+        "phase": session.phase,
+        "mode": session.condition,
+        "generation": session.generation,
+        "goals": [{"item": g, "built": g in session.built} for g in ctx.goals],
+        "score": len(session.built),
+        "inventory": state.inventory(),
+        "slots": state.slot_names(),
+        "seconds_left": seconds_left(session),
+        "session_seconds": config.session_seconds,
+        "task_ends_at": None if session.task_ends_at is None else session.task_ends_at.isoformat(),
+        "recipe_book": ctx.book.recipes(),
+        "library": library_view(library, rows, session),
+        "job": None if job is None else {"id": job.id, "status": job.status, "goal": job.goal},
+        "submissions": session.submissions,
+        "questions": [q.model_dump() for q in config.questions],
+        "bonus_per_goal": config.bonus_per_goal,
+    }
+    if session.phase == "done":
+        data["completion_code"] = config.completion_code
+        data["redirect_url"] = completion_url(config.completion_code)
+    return data
+
+
+NEXT = {"consent": "instructions", "instructions": "task", "task": "questionnaire"}
+
+
+def advance(db: Session, session: StudySession, to: str, agree: bool | None = None) -> StudySession:
+    """Move to the next phase; going to the phase one is in already is a no-op (refresh)."""
+    require_active(session)
+    if to not in PHASES:
+        raise Invalid(f"unknown phase {to!r} (phases: {', '.join(PHASES)})")
+    touch(session)
+    if to == session.phase:
+        db.commit()
+        return session
+    if to == "done":
+        raise Conflict("answer the questionnaire to finish")
+    if NEXT.get(session.phase) != to:
+        raise Conflict(f"cannot go from {session.phase} to {to}")
+    if session.phase == "consent" and agree is not True:
+        raise Invalid("consent must be given (agree: true) to take part")
+    if to == "task":
+        config = config_for(db, session)
+        now = utcnow()
+        session.task_started_at = now
+        session.task_ends_at = now + timedelta(seconds=config.session_seconds)
+    if to == "questionnaire":
+        job = active_job(db, session)
+        if job is not None:
+            job.cancel_requested = True
+    previous, session.phase = session.phase, to
+    events.log(db, session.experiment_id, "phase", {"from": previous, "to": to}, session)
+    db.commit()
+    return session
+
+
+def record_ui_event(db: Session, session: StudySession, kind: str, payload: dict[str, Any]) -> None:
+    if kind not in UI_EVENTS:
+        raise Invalid(f"unknown UI event {kind!r}")
+    touch(session)
+    events.log(db, session.experiment_id, f"ui_{kind}", payload, session)
+    db.commit()
+
+
+def heartbeat(db: Session, session: StudySession) -> None:
+    require_active(session)
+    touch(session)
+    db.commit()
+
+
+def check_program(program: list[str]) -> list[str]:
+    if not program:
+        raise Invalid("the program is empty")
+    if len(program) > MAX_PROGRAM_STEPS:
+        raise Invalid(f"the program has {len(program)} steps, at most {MAX_PROGRAM_STEPS} allowed")
+    steps = [s.strip() for s in program]
+    if any(not s or len(s) > 100 for s in steps):
+        raise Invalid("each step is an action or a macro name of 1–100 characters")
+    return steps
+
+
+def _dp_library(db: Session, session: StudySession) -> DPLibrary:
+    if session.condition != "dp":
+        raise Conflict(f"this session uses {session.condition.upper()}, not direct programming")
+    library, _ = library_store.library_for(db, session)
+    assert isinstance(library, DPLibrary)
+    return library
+
+
+def record_built(session: StudySession, ctx: Context, before: State, after: State) -> list[str]:
+    new = [g for g in ctx.goals if g not in session.built and after.count(g) > before.count(g)]
+    if new:
+        session.built = [*session.built, *new]
+    return new
+
+
+def dp_run(db: Session, session: StudySession, program: list[str]) -> dict[str, Any]:
+    """Run a DP program atomically on the session's state; a failure changes nothing."""
+    require_task(session)
+    steps = check_program(program)
+    library = _dp_library(db, session)
+    ctx = context_for(session, config_for(db, session))
+    before = State.from_json(session.state)
+    touch(session)
+    session.submissions += 1
+    try:
+        result = library.run(ctx.book, before, steps)
+    except DPError as err:
+        events.log(
+            db,
+            session.experiment_id,
+            "dp_run",
+            {"program": steps, "ok": False, "error": str(err)},
+            session,
+        )
+        db.commit()
+        raise Invalid(str(err)) from None
+    built: list[str] = []
+    failure = None
+    if result.ok:
+        session.state = result.state.to_json()
+        built = record_built(session, ctx, before, result.state)
+    else:
+        f = result.failure
+        assert f is not None
+        failure = {
+            "step": f.step,
+            "step_text": f.step_text,
+            "action": f.action,
+            "action_text": f.action_text,
+            "reason": f.reason,
+            "message": f.message(),
+        }
+    events.log(
+        db,
+        session.experiment_id,
+        "dp_run",
+        {
+            "program": steps,
+            "ok": result.ok,
+            "actions": len(result.actions),
+            "failure": failure,
+            "built": built,
+        },
+        session,
+    )
+    db.commit()
+    return {"ok": result.ok, "actions": result.actions, "failure": failure, "built": built}
+
+
+def dp_teach(db: Session, session: StudySession, name: str, program: list[str]) -> dict[str, Any]:
+    require_task(session)
+    steps = check_program(program)
+    library = _dp_library(db, session)
+    touch(session)
+    try:
+        macro = library.define(
+            name, steps, {"generation": session.generation, "session": session.id}
+        )
+    except DPError as err:
+        events.log(
+            db,
+            session.experiment_id,
+            "dp_teach",
+            {"name": name, "program": steps, "ok": False, "error": str(err)},
+            session,
+        )
+        db.commit()
+        raise Invalid(str(err)) from None
+    [row] = library_store.stage(db, session, library, [len(library) - 1])
+    events.log(db, session.experiment_id, "library_add", {"entries": [row.entry]}, session)
+    db.commit()
+    return {"name": macro.name, "steps": list(macro.steps), "id": row.id}
+
+
+def finish(db: Session, session: StudySession, answers: dict[str, Any]) -> dict[str, Any]:
+    """Answer the questionnaire: the session completes, its library additions are committed,
+    and the participant gets the completion code and Prolific's redirect URL."""
+    if session.phase == "done":
+        return view(db, session)  # a second submit (double click, refresh) changes nothing
+    require_active(session)
+    if session.phase != "questionnaire":
+        raise Conflict(f"the questionnaire comes after the task (phase: {session.phase})")
+    config = config_for(db, session)
+    known = {q.id: q for q in config.questions}
+    clean: dict[str, Any] = {}
+    for key, value in answers.items():
+        question = known.get(key)
+        if question is None:
+            raise Invalid(f"unknown question {key!r}")
+        if question.kind == "likert":
+            if not isinstance(value, int) or not 1 <= value <= 7:
+                raise Invalid(f"answer to {key!r} must be a whole number from 1 to 7")
+        elif not isinstance(value, str) or len(value) > 5000:
+            raise Invalid(f"answer to {key!r} must be text of at most 5000 characters")
+        clean[key] = value
+    now = utcnow()
+    session.questionnaire = clean
+    session.phase, session.status, session.finished_at = "done", "completed", now
+    touch(session)
+    slot = db.get(Slot, session.slot_id)
+    assert slot is not None
+    slot.status, slot.completed_at = "completed", now
+    library_store.settle(db, session, "committed")
+    events.log(db, session.experiment_id, "questionnaire", {"answers": clean}, session)
+    events.log(
+        db, session.experiment_id, "session_completed", {"score": len(session.built)}, session
+    )
+    db.commit()
+    return view(db, session)
+
+
+def abandon(db: Session, session: StudySession, reason: str) -> None:
+    """Give the slot back: the session's additions are discarded (kept as events)."""
+    if session.status != "active":
+        return
+    session.status = "abandoned"
+    slot = db.get(Slot, session.slot_id)
+    if slot is not None and slot.session_id == session.id and slot.status == "leased":
+        slot.status, slot.session_id, slot.leased_at = "open", None, None
+        slot.abandoned_count += 1
+    library_store.settle(db, session, "discarded")
+    for job in db.scalars(
+        select(PlannerJob).where(
+            PlannerJob.session_id == session.id, PlannerJob.status.in_(ACTIVE_JOB)
+        )
+    ):
+        job.cancel_requested = True
+    events.log(db, session.experiment_id, "session_abandoned", {"reason": reason}, session)
+    db.commit()
+
+
+def expire_leases(db: Session) -> int:
+    """Abandon every active session idle for longer than its lease (the sweeper's job)."""
+    now = utcnow()
+    expired = 0
+    rows = db.execute(
+        select(StudySession, Experiment.config)
+        .join(Experiment, Experiment.id == StudySession.experiment_id)
+        .where(StudySession.status == "active")
+    ).all()
+    for session, raw in rows:
+        lease = ExperimentConfig.model_validate(raw).lease_seconds
+        if (now - session.last_seen_at).total_seconds() > lease:
+            abandon(db, session, "lease expired")
+            expired += 1
+    db.commit()
+    return expired
