@@ -15,7 +15,11 @@ $(STAMP): backend/pyproject.toml
 	$(PIP) install --quiet -e 'backend[test]'
 	touch $(STAMP)
 
+# The embedded default: SQLite under ./data, local planner workers, on 127.0.0.1:8000.
 run: $(STAMP)
+	$(VENV)/bin/natprog serve --migrate --demo --host 127.0.0.1 --port 8000
+
+demo: $(STAMP)
 	$(VENV)/bin/natprog demo
 
 test: $(STAMP)

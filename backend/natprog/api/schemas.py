@@ -52,6 +52,11 @@ class UiEventBody(Body):
     payload: dict[str, Any] = Field(default_factory=dict)
 
 
+class WorkspaceBody(Body):
+    workspace: dict[str, Any]
+    base_rev: int = Field(ge=0)
+
+
 class LaunchBody(Body):
     batches: int = Field(ge=1, le=100)
 

@@ -76,14 +76,14 @@ def _demo_experiment(base_url: str) -> None:
             stdout().print(f"created demo experiment {experiment.id} with 1 batch")
         token = settings.resolved_admin_token()
         base = base_url.rstrip("/")
-        out = stdout()
-        out.print(f"admin token:     {token}")
-        out.print(f"admin console:   {base}/admin")
-        out.print(
+        # Plain prints: URLs must stay on one line to be copied, whatever the terminal width.
+        print(f"admin token:     {token}")
+        print(f"admin console:   {base}/admin")
+        print(
             f"participant URL: {base}/study/{experiment.id}"
             "?PROLIFIC_PID=demo1&STUDY_ID=demo&SESSION_ID=demo1"
         )
-        out.print(f"API docs:        {base}/docs")
+        print(f"API docs:        {base}/docs", flush=True)
     engine.dispose()
 
 

@@ -68,6 +68,16 @@ def simulate_command(
     paper: Annotated[
         bool, typer.Option("--paper", help="Run the paper's full design and propose experiment.")
     ] = False,
+    think_seconds: Annotated[
+        float | None,
+        typer.Option("--think-seconds", help="Simulated time to write one request [default: 5]."),
+    ] = None,
+    session_seconds: Annotated[
+        float, typer.Option("--session-seconds", help="Simulated length of a session.")
+    ] = 120.0,
+    solver_timeout: Annotated[
+        float, typer.Option("--solver-timeout", help="Solver limit per request, in seconds.")
+    ] = 10.0,
 ) -> None:
     """Simulated users teaching DS and NP along seed-matched chains (paper, Simulated Study)."""
     from natprog.simulation import Design, SessionConfig, check_writable
@@ -76,13 +86,23 @@ def simulate_command(
         raise ValueError(f"unknown mode {mode!r} (modes are deterministic, wallclock)")
     if workers < 1:
         raise ValueError("--workers must be at least 1")
-    config = SessionConfig(mode=mode)  # type: ignore[arg-type]
+    from natprog.simulation.user import THINK_SECONDS
+
+    think_seconds = THINK_SECONDS if think_seconds is None else think_seconds
+    if think_seconds < 0 or session_seconds <= 0 or solver_timeout <= 0:
+        raise ValueError("--think-seconds must be >= 0, --session-seconds and --solver-timeout > 0")
+    config = SessionConfig(
+        session_seconds=session_seconds,
+        solver_timeout=solver_timeout,
+        think_seconds=think_seconds,
+        mode=mode,  # type: ignore[arg-type]
+    )
     if paper:
         main = Design(PAPER_RS, 5, 20, ("ds", "np"), ("distance",), seed, config)
         # The paper's propose experiment: NP, 5 batches, 10 generations, r = 0.5, 20 s limit.
         propose = Design(
             (0.5,), 5, 10, ("np",), ("naive", "distance"), seed,
-            SessionConfig(mode=mode, solver_timeout=20.0),  # type: ignore[arg-type]
+            SessionConfig(**{**config.__dict__, "solver_timeout": 20.0}),
         )  # fmt: skip
         for sub in ("main", "propose"):
             check_writable(out / sub)
@@ -102,6 +122,12 @@ def simulate_command(
 def analyze_command(
     sessions: Annotated[Path, typer.Argument(help="A sessions CSV (simulated or exported).")],
     out: Annotated[Path, typer.Option("--out", help="Folder for the tables and plots.")],
+    by: Annotated[
+        str | None,
+        typer.Option(
+            "--by", help="Analyse each value of this column apart (e.g. r), in subfolders."
+        ),
+    ] = None,
 ) -> None:
     """Bootstrap CIs, per-generation trends and effort regressions of a sessions table."""
     import pandas as pd
@@ -116,5 +142,13 @@ def analyze_command(
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
         raise ValueError(f"cannot read {sessions} as CSV: {err}") from None
     check_writable(out)
-    written = analyse(data, out)
-    stdout().print("wrote " + ", ".join(str(p) for p in written.values()))
+    if by is None:
+        written = analyse(data, out)
+        stdout().print("wrote " + ", ".join(str(p) for p in written.values()))
+        return
+    if by not in data:
+        raise ValueError(f"the sessions table has no column {by!r}")
+    for value, part in data.groupby(by, sort=True):
+        folder = out / (f"{by}={value:g}" if isinstance(value, float) else f"{by}={value}")
+        written = analyse(part.reset_index(drop=True), folder)
+        stdout().print(f"{by}={value}: wrote " + ", ".join(str(p) for p in written.values()))

@@ -146,6 +146,10 @@ class StudySession(Base):
     submissions: Mapped[int] = mapped_column(Integer, default=0)
     library_size_start: Mapped[int] = mapped_column(Integer, default=0)
     questionnaire: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    # The participant's Blockly workspace, so it survives a refresh or another device; the
+    # revision lets a second tab's stale save be refused instead of overwriting.
+    workspace: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    workspace_rev: Mapped[int] = mapped_column(Integer, default=0)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())
     last_seen_at: Mapped[datetime] = mapped_column(UTCDateTime())
     task_started_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)

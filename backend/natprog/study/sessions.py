@@ -140,6 +140,8 @@ def view(db: Session, session: StudySession) -> dict[str, Any]:
         "submissions": session.submissions,
         "questions": [q.model_dump() for q in config.questions],
         "bonus_per_goal": config.bonus_per_goal,
+        "workspace": session.workspace,
+        "workspace_rev": session.workspace_rev,
     }
     if session.phase == "done":
         data["completion_code"] = config.completion_code
@@ -186,6 +188,23 @@ def record_ui_event(db: Session, session: StudySession, kind: str, payload: dict
     touch(session)
     events.log(db, session.experiment_id, f"ui_{kind}", payload, session)
     db.commit()
+
+
+def save_workspace(
+    db: Session, session: StudySession, workspace: dict[str, Any], base_rev: int
+) -> int:
+    """Store the Blockly workspace; a save based on an older revision (another tab) is refused."""
+    require_active(session)
+    if base_rev != session.workspace_rev:
+        raise Conflict("the workspace was changed in another tab or window: reload to continue")
+    touch(session)
+    session.workspace = workspace
+    session.workspace_rev += 1
+    events.log(
+        db, session.experiment_id, "workspace_saved", {"rev": session.workspace_rev}, session
+    )
+    db.commit()
+    return session.workspace_rev
 
 
 def heartbeat(db: Session, session: StudySession) -> None:

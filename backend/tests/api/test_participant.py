@@ -271,3 +271,23 @@ def test_generation_two_inherits_generation_ones_library(
     state = second.start_task()
     assert state["generation"] == 2
     assert [e["generation"] for e in state["library"]] == [1]
+
+
+def test_the_workspace_survives_and_a_stale_tab_cannot_overwrite_it(
+    client, experiment, participant
+) -> None:
+    p = participant(experiment(), "tabs")
+    assert p.state()["workspace"] is None and p.state()["workspace_rev"] == 0
+    first = p.client.put(
+        "/api/session/workspace",
+        json={"workspace": {"blocks": [1]}, "base_rev": 0},
+        headers=p.headers,
+    )
+    assert first.json() == {"workspace_rev": 1}
+    stale = p.client.put(
+        "/api/session/workspace",
+        json={"workspace": {"blocks": []}, "base_rev": 0},
+        headers=p.headers,
+    )
+    assert stale.status_code == 409 and "another tab" in stale.json()["detail"]
+    assert p.state()["workspace"] == {"blocks": [1]}

@@ -21,6 +21,7 @@ from natprog.api.schemas import (
     ProgramBody,
     TeachBody,
     UiEventBody,
+    WorkspaceBody,
 )
 from natprog.study import assignment, events, experiments, search_jobs, sessions
 from natprog.study.errors import Invalid
@@ -28,6 +29,7 @@ from natprog.study.prolific import completion_url
 
 router = APIRouter(tags=["participant"])
 MAX_EVENT_BYTES = 10_000
+MAX_WORKSPACE_BYTES = 200_000
 
 
 @router.get("/api/experiments/{experiment_id}/public")
@@ -145,6 +147,13 @@ def ui_event(body: UiEventBody, session: ParticipantDep, db: DbDep) -> dict[str,
         raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
     sessions.record_ui_event(db, session, body.kind, body.payload)
     return {"ok": True}
+
+
+@router.put("/api/session/workspace")
+def save_workspace(body: WorkspaceBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+    if len(json.dumps(body.workspace)) > MAX_WORKSPACE_BYTES:
+        raise Invalid(f"the workspace is over {MAX_WORKSPACE_BYTES // 1000} kB")
+    return {"workspace_rev": sessions.save_workspace(db, session, body.workspace, body.base_rev)}
 
 
 @router.post("/api/session/heartbeat")

@@ -1,8 +1,8 @@
 """study model
 
-Revision ID: 6448330ab5bd
+Revision ID: 2a9de4164f60
 Revises:
-Create Date: 2026-12-12 15:56:13.292177
+Create Date: 2026-12-12 16:06:06.827110
 """
 
 from collections.abc import Sequence
@@ -11,7 +11,7 @@ import natprog.db.models
 import sqlalchemy as sa
 from alembic import op
 
-revision: str = "6448330ab5bd"
+revision: str = "2a9de4164f60"
 down_revision: str | None = None
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
@@ -202,6 +202,8 @@ def upgrade() -> None:
         sa.Column("submissions", sa.Integer(), nullable=False),
         sa.Column("library_size_start", sa.Integer(), nullable=False),
         sa.Column("questionnaire", sa.JSON(), nullable=True),
+        sa.Column("workspace", sa.JSON(), nullable=True),
+        sa.Column("workspace_rev", sa.Integer(), nullable=False),
         sa.Column(
             "created_at", natprog.db.models.UTCDateTime(timezone=True), nullable=False
         ),
