@@ -19,6 +19,9 @@ from natprog.study import search_jobs, sessions
 
 log = logging.getLogger("natprog.api")
 WATCH_SECONDS = 0.05  # how often cancel requests made through any API process are noticed
+# A job still unfinished this long after submission has lost its worker (the solver limit
+# is at most 300 s, and a worker past its limit is killed).
+LOST_JOB_SECONDS = 330.0
 
 
 class Services:
@@ -33,10 +36,13 @@ class Services:
 
     # -- lifecycle ------------------------------------------------------------------------
     def start(self) -> None:
-        with self.sessions() as db:
-            orphans = search_jobs.recover_orphans(db)
-        if orphans:
-            log.warning("marked %d jobs of a previous run as failed", orphans)
+        if self.engine.dialect.name == "sqlite":
+            # SQLite means one server process: every unfinished job was this process's before
+            # it restarted. With Postgres other processes may be running theirs.
+            with self.sessions() as db:
+                lost = search_jobs.fail_lost(db)
+            if lost:
+                log.warning("marked %d jobs of a previous run as lost", lost)
         self.runner.start(
             search_jobs.make_callback(self.sessions),
             on_start=search_jobs.make_start_callback(self.sessions),
@@ -78,6 +84,7 @@ class Services:
             try:
                 with self.sessions() as db:
                     n = sessions.expire_leases(db)
+                    search_jobs.fail_lost(db, older_than=LOST_JOB_SECONDS)
                 if n:
                     log.info("expired %d leases", n)
             except Exception:

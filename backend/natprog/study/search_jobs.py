@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import secrets
 from collections.abc import Callable, Mapping
+from datetime import timedelta
 from typing import Any
 
 from sqlalchemy import select
@@ -205,23 +206,30 @@ def _apply_plan(
     return {"applied": True, "built": built, "actions": len(result["actions"]), "learnt": len(rows)}
 
 
-def recover_orphans(db: Session) -> int:
-    """Jobs left queued or running by a server that stopped: their worker is gone."""
-    orphans = list(db.scalars(select(PlannerJob).where(PlannerJob.status.in_(ACTIVE_JOB))))
-    for job in orphans:
-        job.status, job.error, job.finished_at = (
-            "error",
-            "the server restarted during the search",
-            utcnow(),
-        )
+def fail_lost(db: Session, older_than: float | None = None) -> int:
+    """Mark jobs whose worker is gone as errors, so no participant waits on them forever.
+
+    With `older_than` (seconds), only jobs submitted that long ago: any API process may run
+    this, since a job that outlived its solver limit by that much has lost its worker.
+    Without it, every unfinished job: right for a single-process server that is starting.
+    """
+    query = select(PlannerJob).where(PlannerJob.status.in_(ACTIVE_JOB))
+    if older_than is not None:
+        query = query.where(PlannerJob.created_at < utcnow() - timedelta(seconds=older_than))
+    lost = list(db.scalars(query))
+    for job in lost:
+        job.status, job.finished_at = "error", utcnow()
+        job.error = "the search was lost: the server process running it stopped"
+        session = db.get(StudySession, job.session_id)
         events.log(
             db,
             job.experiment_id,
             "job_finished",
             {"job_id": job.id, "status": "error", "error": job.error},
+            session,
         )
     db.commit()
-    return len(orphans)
+    return len(lost)
 
 
 def make_start_callback(factory: sessionmaker) -> Callable[[str, int], None]:

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import time
 from datetime import timedelta
 
 import pytest
@@ -291,3 +292,31 @@ def test_the_workspace_survives_and_a_stale_tab_cannot_overwrite_it(
     )
     assert stale.status_code == 409 and "another tab" in stale.json()["detail"]
     assert p.state()["workspace"] == {"blocks": [1]}
+
+
+def test_a_crashed_worker_fails_its_job_and_the_server_stays_healthy(
+    client, database_url, experiment, participant
+) -> None:
+    import os
+    import signal
+
+    p = participant(experiment(r=0.0, solver_timeout=60), "crash")
+    seed_library(database_url, p.entry["session_id"], explosive_library())
+    p.start_task()
+    job_id = p.post("/api/session/jobs", {"goal": "bread", "hint": "bread please"}).json()["id"]
+    runner = client.app.state.services.runner
+    deadline = time.monotonic() + 10
+    pid = None
+    while pid is None and time.monotonic() < deadline:
+        pid = next(
+            (w["pid"] for w in runner.stats()["workers"] if w["job_id"] == job_id and w["started"]),
+            None,
+        )
+        time.sleep(0.02)
+    assert pid is not None, "the job never started"
+    os.kill(pid, signal.SIGKILL)
+    job = p.wait_job(job_id, timeout=10)
+    assert job["status"] == "error" and "crash" in job["error"]
+    assert client.get("/api/health").json()["status"] == "ok"
+    again = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks"})
+    assert again.status_code == 202 and p.wait_job(again.json()["id"])["status"] == "solved"
