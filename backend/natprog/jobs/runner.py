@@ -1,0 +1,83 @@
+"""What the study server exchanges with whatever runs its planner searches.
+
+The server only ever sees these three names, so the local process pool (`local.py`) can be
+replaced by a distributed queue without touching it. Requests and outcomes are plain data
+(JSON-shaped dicts, strings, numbers) because they cross a process boundary now and may cross
+a network later.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+# "solved", "failed", "timeout" and "cancelled" are the search's own verdicts; "error" means
+# no verdict: the request was invalid, the planner raised, or the worker died.
+STATUSES: tuple[str, ...] = ("solved", "failed", "timeout", "cancelled", "error")
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """One planner search, in the form the server stores: everything the worker rebuilds from.
+
+    `book_choice` is `RecipeBook.choice` (25 letters 'A'/'B'), `library` and `state` are the
+    JSON forms of the library and the start state. `similarity` maps library hints to their
+    similarity with `hint` (computed by the server, which owns the embedding model).
+    """
+
+    job_id: str
+    system: str
+    library: dict[str, Any]
+    book_choice: tuple[str, ...]
+    state: dict[str, Any]
+    goal: str
+    hint: str
+    proposer: str
+    similarity: dict[str, float] | None
+    timeout: float
+    max_len: int = 5
+
+
+@dataclass(frozen=True)
+class JobOutcome:
+    """The single report of a submitted job.
+
+    `result` is `PlanResult.to_json()` whenever the search ran to a verdict (including
+    "timeout" and "cancelled" reported by the search itself), None when it never ran or its
+    worker was killed. `error` says why for "error", and also explains outcomes the runner
+    imposed rather than the search (a worker killed on its deadline, a shutdown).
+    """
+
+    job_id: str
+    status: str
+    result: dict[str, Any] | None
+    error: str | None
+    worker_pid: int | None
+    seconds: float
+
+
+@runtime_checkable
+class JobRunner(Protocol):
+    """Runs planner searches off the server's threads and reports each exactly once.
+
+    `on_done` is called once per submitted job (whatever happens to it, shutdown included),
+    from a thread of the runner and never while the runner holds a lock, so it may block
+    briefly (write to a database) or call back into the runner.
+    """
+
+    def start(self, on_done: Callable[[JobOutcome], None]) -> None: ...
+
+    def submit(self, request: PlanRequest) -> None: ...
+
+    def cancel(self, job_id: str) -> bool:
+        """Ask for a job to stop; True if it was still queued or running."""
+        ...
+
+    def active(self) -> list[str]:
+        """Ids of the jobs queued or running, oldest submission first."""
+        ...
+
+    def stats(self) -> dict[str, Any]: ...
+
+    def shutdown(self, timeout: float = 5.0) -> None: ...

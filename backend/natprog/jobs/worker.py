@@ -1,0 +1,160 @@
+"""The planner worker process: rebuilds each request's objects and runs one search at a time.
+
+Only the planner's pure-Python packages are imported here (no web, database, numpy or torch),
+so a spawned worker is ready in a fraction of a second and a replacement after a crash costs
+little. Caveat: `spawn` also re-imports the parent's `__main__` module in the worker (standard
+multiprocessing behaviour), so the server's entry module must not import heavy libraries at
+module level.
+
+Messages to the parent, on the worker's own pipe:
+    ("ready", pid)           once, when the imports are done
+    ("started", job_id)      as soon as a request is taken, before it is rebuilt
+    ("done", JobOutcome)     when the request has a verdict (or failed to be one)
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import pickle
+import queue
+import signal
+import time
+from multiprocessing import parent_process
+from multiprocessing.connection import Connection
+from multiprocessing.context import BaseContext
+from typing import Any, Protocol
+
+from natprog.craftlite import RecipeBook, State
+from natprog.jobs.runner import JobOutcome, PlanRequest
+from natprog.planning.search import solve
+from natprog.systems import library_from_json
+
+SEARCH_SYSTEMS = ("ds", "np")  # DP has no planner: its macros are run, never searched
+# How often an idle worker checks that the server is still alive, so that a server killed
+# outright does not leave workers blocked on their queues forever.
+PARENT_CHECK = 0.5
+
+log = logging.getLogger(__name__)
+
+
+class TaskQueue(Protocol):
+    def get(self, block: bool = True, timeout: float | None = None) -> Any: ...
+
+
+class CancelFlag:
+    """A cancel flag shared with one worker: an Event without a lock.
+
+    `multiprocessing.Event` takes a semaphore inside `is_set()`, which the planner calls every
+    128 expansions. A worker killed (SIGKILL, OOM) while holding it leaves it held for ever,
+    and the next `set()` in the server would block for ever. A single shared byte, written by
+    the server and read by the worker, needs no lock: reads and writes of a byte are atomic.
+    """
+
+    def __init__(self, ctx: BaseContext) -> None:
+        self._value = ctx.RawValue("b", 0)
+
+    def set(self) -> None:
+        self._value.value = 1
+
+    def clear(self) -> None:
+        self._value.value = 0
+
+    def is_set(self) -> bool:
+        return bool(self._value.value)
+
+
+def is_seconds(value: object) -> bool:
+    """A usable timeout: a finite positive number (the parent's watchdog relies on it too)."""
+    return (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and value > 0
+    )
+
+
+def _rebuild(request: PlanRequest) -> tuple[Any, RecipeBook, State]:
+    """The request's objects, or ValueError/TypeError/KeyError saying what is wrong with it.
+
+    Checks here what `solve` would only trip over later (and report as its own failure).
+    """
+    if request.system not in SEARCH_SYSTEMS:
+        raise ValueError(f"unknown system {request.system!r}: the planner searches ds or np")
+    if not is_seconds(request.timeout):
+        raise ValueError(f"the timeout must be a positive number of seconds: {request.timeout!r}")
+    if not isinstance(request.max_len, int) or isinstance(request.max_len, bool):
+        raise ValueError(f"max_len must be a whole number: {request.max_len!r}")
+    if request.similarity is not None and not isinstance(request.similarity, dict):
+        raise ValueError("similarity must map library hints to numbers")
+    library = library_from_json(request.library, request.system)
+    book = RecipeBook(tuple(request.book_choice))
+    if not isinstance(request.state, dict):
+        raise ValueError("a state is {'inventory': {item: count}, 'slots': [at most 2 items]}")
+    return library, book, State.from_json(request.state)
+
+
+def execute(request: PlanRequest, cancelled: CancelFlag) -> JobOutcome:
+    """Run one request to an outcome; never raises, so a bad request cannot end the worker."""
+    t0 = time.perf_counter()
+
+    def outcome(status: str, result: dict[str, Any] | None, error: str | None) -> JobOutcome:
+        seconds = time.perf_counter() - t0
+        return JobOutcome(request.job_id, status, result, error, os.getpid(), seconds)
+
+    try:
+        library, book, state = _rebuild(request)
+    except (ValueError, TypeError, KeyError) as err:
+        # Invalid library JSON, an unknown item, a malformed book or state: the request is
+        # at fault, and the message is meant for whoever wrote it.
+        return outcome("error", None, f"invalid request: {err}")
+    try:
+        result = solve(
+            library,
+            book,
+            state,
+            request.goal,
+            request.hint,
+            proposer=request.proposer,
+            similarity=request.similarity,
+            timeout=request.timeout,
+            cancelled=cancelled.is_set,
+            max_len=request.max_len,
+        )
+    except ValueError as err:  # the planner's own checks: goal, hint, proposer, max_len
+        return outcome("error", None, f"invalid request: {err}")
+    except MemoryError:
+        raise  # the worker may be unusable: let it die and be replaced (reported as a crash)
+    except Exception as err:
+        log.exception("planner error in job %s", request.job_id)
+        return outcome("error", None, f"planner error: {type(err).__name__}: {err}")
+    return outcome(result.status, result.to_json(), None)
+
+
+def main(tasks: TaskQueue, results: Connection, cancelled: CancelFlag) -> None:
+    """The worker loop: one pickled PlanRequest at a time from `tasks`, until None.
+
+    The server clears `cancelled` before it hands over each job (clearing it here, after the
+    job is taken, would lose a cancel sent between hand-over and take-up). SIGINT is ignored:
+    Ctrl-C in the server's terminal reaches the whole process group, and the server stops its
+    workers itself.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    results.send(("ready", os.getpid()))
+    parent = parent_process()
+    while True:
+        try:
+            payload = tasks.get(timeout=PARENT_CHECK)
+        except queue.Empty:
+            if parent is not None and not parent.is_alive():
+                return
+            continue
+        if payload is None:
+            return
+        request: PlanRequest = pickle.loads(payload)
+        try:
+            results.send(("started", request.job_id))
+            results.send(("done", execute(request, cancelled)))
+        except (BrokenPipeError, EOFError):
+            return  # the server closed our pipe: it has given up on us
