@@ -29,7 +29,6 @@ from natprog.craftlite import (
     CRAFTABLE,
     EMPTY,
     LEAF_ITEMS,
-    RAW,
     book,
     context,
     hint_for,
@@ -40,11 +39,11 @@ from natprog.systems import (
     Decomposition,
     DPLibrary,
     NPLibrary,
-    SubProblem,
     load_library,
     new_library,
     save_library,
 )
+from tests.libraries import explosive_library
 
 NATPROG = Path(sys.executable).with_name("natprog")
 
@@ -92,31 +91,9 @@ def _makes(goal: str, seed: int, r: float, actions: list[str]) -> int:
 
 
 def _explosive_library(path: Path) -> Path:
-    """An NP library whose decompositions produce ever new by-products.
-
-    Each of a few simple items can be made "with a spare" of any other, so every sub-problem
-    has many distinct end states and a search for bread (not reachable in five top-level
-    steps) runs far longer than any test: what timeouts and Ctrl-C need.
-    """
-    bk = book(0, 0.0)
-    items = ["wood_plank", "string", "sand", "fire", "wood_stick", "cloth", "paper", "iron"]
-
-    def base(item: str) -> list[int | SubProblem]:
-        steps: list[int | SubProblem] = []
-        for x in bk.recipe(item):
-            if x not in RAW:
-                steps.append(SubProblem(x, f"make {x}"))
-            steps.append(parse_action(f"input {x}"))
-        return [*steps, CRAFT]
-
-    library = NPLibrary()
-    for item in items:
-        library.add(Decomposition(item, f"make {item}", tuple(base(item))))
-        for spare in items:
-            if spare != item:
-                steps = (SubProblem(spare, f"make {spare}"), *base(item))
-                library.add(Decomposition(item, f"make {item} and a {spare}", steps))
-    save_library(library, path)
+    """The shared explosive NP library (tests/libraries.py), as a file: a search for bread with
+    it runs far longer than any test, which is what timeouts and Ctrl-C need."""
+    save_library(explosive_library(), path)
     return path
 
 

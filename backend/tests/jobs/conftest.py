@@ -30,6 +30,7 @@ from natprog.craftlite import (
 from natprog.jobs import JobOutcome, LocalProcessRunner, PlanRequest
 from natprog.planning.search import solve
 from natprog.systems import Decomposition, DSLibrary, NPLibrary, SubProblem
+from tests.libraries import explosive_library
 
 TAUGHT_BOOK = book(1, 0.5)
 LONG_BOOK = book(0, 0.0)
@@ -44,29 +45,6 @@ def teacher_library(bk: RecipeBook, goals: list[str]) -> NPLibrary:
             steps = [SubProblem(x, hint_for(bk, x)) for x in (a, b) if x not in RAW]
             steps += [item_id(a), item_id(b), CRAFT]
             library.add(Decomposition(item, hint_for(bk, item), tuple(steps)))
-    return library
-
-
-def explosive_library() -> NPLibrary:
-    """Every simple item can also be made "with a spare" of any other: sub-problems have many
-    distinct end states, and bread (beyond five top-level steps) is searched for a long time."""
-    items = ["wood_plank", "string", "sand", "fire", "wood_stick", "cloth", "paper", "iron"]
-
-    def base(item: str) -> list[int | SubProblem]:
-        steps: list[int | SubProblem] = []
-        for x in LONG_BOOK.recipe(item):
-            if x not in RAW:
-                steps.append(SubProblem(x, f"make {x}"))
-            steps.append(parse_action(f"input {x}"))
-        return [*steps, CRAFT]
-
-    library = NPLibrary()
-    for item in items:
-        library.add(Decomposition(item, f"make {item}", tuple(base(item))))
-        for spare in items:
-            if spare != item:
-                steps = (SubProblem(spare, f"make {spare}"), *base(item))
-                library.add(Decomposition(item, f"make {item} and a {spare}", steps))
     return library
 
 
