@@ -86,6 +86,9 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
         "library_size_start": "Committed library entries of the chain when the session began.",
         "questionnaire": "Questionnaire answers as JSON (question id → answer); empty if not "
         "answered.",
+        "workspace": "The participant's last saved Blockly workspace as JSON (kept so it "
+        "survives a refresh); empty if never saved.",
+        "workspace_rev": "Revision of the saved workspace: how many saves were accepted.",
         "created_at": "When the session was created (the participant got the place).",
         "last_seen_at": "Last request from the participant.",
         "task_started_at": "When the task's timer started.",

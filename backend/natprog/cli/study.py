@@ -1,0 +1,385 @@
+"""`natprog experiment …`, `natprog export` and `natprog bonus`: the experimenter's commands.
+
+They work on the database named by DATABASE_URL, the server's own, and refuse one that has not
+been migrated (a fresh SQLite path would otherwise become an empty file that every command
+then fails on with a confusing "no such table"). The study layer's errors — unknown
+experiment, a status change that is not allowed — become one-line errors with exit code 2.
+
+SQLAlchemy and the study layer are imported inside the commands, so that `natprog context` and
+the other research commands do not pay for them at start-up.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from natprog.cli.common import JsonOpt, app, plural, print_json
+
+if TYPE_CHECKING:
+    from sqlalchemy.engine import Engine
+    from sqlalchemy.orm import Session
+
+    from natprog.study.config import ExperimentConfig
+
+experiment_app = typer.Typer(
+    help="Create, launch, pause, resume and watch study experiments.", no_args_is_help=True
+)
+app.add_typer(experiment_app, name="experiment")
+
+MIGRATE_HINT = "run natprog migrate first"
+SLOT_MARKS = {"open": ".", "leased": "L", "completed": "#"}
+
+IdArg = Annotated[str, typer.Argument(help="The experiment's ID.", show_default=False)]
+PseudonymiseOpt = Annotated[
+    bool,
+    typer.Option(
+        "--pseudonymise",
+        "--pseudonymize",
+        help="Replace Prolific IDs with stable pseudonyms (the personal-data-free variant).",
+    ),
+]
+
+
+def echo(line: str = "") -> None:
+    # Plain output, never wrapped: URLs must stay copy-pasteable whatever the terminal width.
+    typer.echo(line)
+
+
+# -- the database -------------------------------------------------------------------------------
+def _shown(url: str) -> str:
+    from sqlalchemy.engine import make_url
+
+    return make_url(url).render_as_string(hide_password=True)
+
+
+def _sqlite_file(url: str) -> Path | None:
+    if not url.startswith("sqlite"):
+        return None
+    path = url.split("///", 1)[-1] if "///" in url else ""
+    return None if path in ("", ":memory:") else Path(path)
+
+
+def _require_migrated(engine: Engine, url: str) -> None:
+    from sqlalchemy import inspect, text
+    from sqlalchemy.exc import OperationalError
+
+    try:
+        with engine.connect() as conn:
+            migrated = inspect(conn).has_table("alembic_version") and (
+                conn.execute(text("SELECT version_num FROM alembic_version")).first() is not None
+            )
+    except OperationalError as err:
+        reason = " ".join(str(err.orig).split()) if err.orig is not None else str(err)
+        raise ValueError(f"cannot open the database {_shown(url)}: {reason}") from None
+    if not migrated:
+        raise ValueError(f"the database {_shown(url)} has not been migrated: {MIGRATE_HINT}")
+
+
+@contextmanager
+def database() -> Iterator[Session]:
+    """A session on DATABASE_URL's database, after checking it has been migrated."""
+    from natprog.db import make_engine, session_factory
+    from natprog.settings import get_settings
+    from natprog.study.errors import StudyError
+
+    url = get_settings().database_url
+    path = _sqlite_file(url)
+    if path is not None and not path.is_file():  # checked first: the engine would create it
+        raise ValueError(f"no database at {path}: {MIGRATE_HINT}")
+    engine = make_engine(url)
+    try:
+        _require_migrated(engine, url)
+        with session_factory(engine)() as db:
+            try:
+                yield db
+            except StudyError as err:
+                raise ValueError(err.message) from None
+    finally:
+        engine.dispose()
+
+
+# -- configs ------------------------------------------------------------------------------------
+def _validation_message(path: Path, err: Any) -> str:
+    problems = []
+    for e in err.errors():
+        where = ".".join(str(part) for part in e["loc"]) or "config"
+        message = "unknown setting" if e["type"] == "extra_forbidden" else e["msg"]
+        problems.append(f"{where}: {message.removeprefix('Value error, ')}")
+    return f"invalid config {path}: " + "; ".join(problems)
+
+
+def _yaml_problem(err: Exception) -> str:
+    """PyYAML's message without its multi-line excerpt: the problem and where it is."""
+    problem = getattr(err, "problem", None)
+    mark = getattr(err, "problem_mark", None)
+    if problem is None:
+        return " ".join(str(err).split())
+    where = "" if mark is None else f" (line {mark.line + 1}, column {mark.column + 1})"
+    return f"{problem}{where}"
+
+
+def load_config(path: Path) -> ExperimentConfig:
+    """An experiment config from a JSON or YAML file, validated, or a one-line ValueError."""
+    import yaml
+    from pydantic import ValidationError
+
+    from natprog.study.config import ExperimentConfig
+
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ValueError(f"cannot read config file {path}: {err.strerror or err}") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"config file {path} is not UTF-8 text") from None
+    is_json = path.suffix.lower() == ".json"
+    try:
+        data = json.loads(text) if is_json else yaml.safe_load(text)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"config file {path} is not valid JSON: {err}") from None
+    except yaml.YAMLError as err:
+        raise ValueError(f"config file {path} is not valid YAML: {_yaml_problem(err)}") from None
+    if not isinstance(data, dict):
+        raise ValueError(
+            f"config file {path} must hold a mapping of settings (e.g. generations: 12)"
+        )
+    try:
+        return ExperimentConfig.model_validate(data)
+    except ValidationError as err:
+        raise ValueError(_validation_message(path, err)) from None
+
+
+def _urls(experiment_id: str) -> dict[str, str]:
+    from natprog.settings import get_settings
+    from natprog.study.prolific import participant_url
+
+    base = get_settings().public_base_url.rstrip("/")
+    return {
+        "participant_url": participant_url(base, experiment_id),
+        "admin_url": f"{base}/admin/experiments/{experiment_id}",
+    }
+
+
+def _write_text(path: Path, text: str) -> None:
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise ValueError(f"cannot write {path}: {err.strerror or err}") from None
+
+
+# -- natprog experiment … -----------------------------------------------------------------------
+@experiment_app.command("create")
+def create_command(
+    config: Annotated[
+        Path,
+        typer.Option("--config", help="Experiment settings, JSON or YAML.", show_default=False),
+    ],
+    as_json: JsonOpt = False,
+) -> None:
+    """Create an experiment (as a draft) from a config file; print its URLs."""
+    from natprog.study import experiments
+
+    settings = load_config(config)
+    with database() as db:
+        experiment = experiments.create(db, settings)
+    data = {"id": experiment.id, "name": experiment.name, "status": experiment.status}
+    data.update(_urls(experiment.id))
+    if as_json:
+        print_json(data)
+        return
+    echo(f"created experiment {experiment.id} ({experiment.name}): {experiment.status}")
+    echo(f"participant URL: {data['participant_url']}")
+    echo(f"admin URL:       {data['admin_url']}")
+    echo(f"next: natprog experiment launch {experiment.id} --batches N")
+
+
+@experiment_app.command("launch")
+def launch_command(
+    experiment_id: IdArg,
+    batches: Annotated[
+        int, typer.Option("--batches", help="Batches to add (one chain per condition).")
+    ],
+    as_json: JsonOpt = False,
+) -> None:
+    """Add batches of seed-matched chains and make the experiment live."""
+    from natprog.study import experiments
+
+    with database() as db:
+        experiment = experiments.get(db, experiment_id)
+        added = experiments.launch(db, experiment, batches)
+        config = experiments.config_of(experiment)
+        status = experiment.status
+    chains = len(added) * len(config.conditions)
+    indices = [b.index for b in added]
+    if as_json:
+        print_json({"id": experiment_id, "status": status, "batches": indices, "chains": chains})
+        return
+    span = str(indices[0]) if len(indices) == 1 else f"{indices[0]}–{indices[-1]}"
+    echo(
+        f"experiment {experiment_id}: launched batch {span} "
+        f"({plural(chains, 'chain')}, {plural(chains * config.generations, 'slot')}); {status}"
+    )
+
+
+def _set_status(experiment_id: str, status: str) -> None:
+    from natprog.study import experiments
+
+    with database() as db:
+        experiment = experiments.get(db, experiment_id)
+        previous = experiment.status
+        experiments.set_status(db, experiment, status)
+    echo(f"experiment {experiment_id}: {previous} → {status}")
+
+
+@experiment_app.command("pause")
+def pause_command(experiment_id: IdArg) -> None:
+    """Stop new participants from entering (those in a session carry on)."""
+    _set_status(experiment_id, "paused")
+
+
+@experiment_app.command("resume")
+def resume_command(experiment_id: IdArg) -> None:
+    """Take participants again after a pause."""
+    _set_status(experiment_id, "live")
+
+
+@experiment_app.command("finish")
+def finish_command(experiment_id: IdArg) -> None:
+    """Close the experiment for good: no new participants, no new batches."""
+    _set_status(experiment_id, "finished")
+
+
+@experiment_app.command("list")
+def list_command(as_json: JsonOpt = False) -> None:
+    """Every experiment, newest last, with its progress."""
+    from sqlalchemy import func, select
+
+    from natprog.db.models import Batch, Experiment, StudySession
+
+    with database() as db:
+        rows = []
+        for experiment in db.scalars(select(Experiment).order_by(Experiment.created_at)):
+            batches = db.scalar(
+                select(func.count(Batch.id)).where(Batch.experiment_id == experiment.id)
+            )
+            sessions = dict(
+                db.execute(
+                    select(StudySession.status, func.count())
+                    .where(StudySession.experiment_id == experiment.id)
+                    .group_by(StudySession.status)
+                ).all()
+            )
+            rows.append(
+                {
+                    "id": experiment.id,
+                    "name": experiment.name,
+                    "status": experiment.status,
+                    "created_at": experiment.created_at.isoformat(),
+                    "batches": batches or 0,
+                    "sessions": {s: sessions.get(s, 0) for s in ("active", "completed")},
+                }
+            )
+    if as_json:
+        print_json({"experiments": rows})
+        return
+    if not rows:
+        echo("no experiments: create one with natprog experiment create --config FILE")
+        return
+    echo(f"{'id':<12} {'status':<9} {'batches':>7} {'active':>6} {'done':>6}  name")
+    for r in rows:
+        s = r["sessions"]
+        echo(
+            f"{r['id']:<12} {r['status']:<9} {r['batches']:>7} {s['active']:>6} "
+            f"{s['completed']:>6}  {r['name']}"
+        )
+
+
+def grid_lines(grid: dict[str, Any]) -> list[str]:
+    """status_grid as text: a row per chain, a column per generation, one mark per slot."""
+    experiment, counts = grid["experiment"], grid["counts"]
+    generations = max((len(c["slots"]) for c in grid["chains"]), default=0)
+    lines = [
+        f"experiment {experiment['id']} ({experiment['name']}): {experiment['status']}",
+        f"slots: {counts['open']} open, {counts['leased']} leased, "
+        f"{counts['completed']} completed   "
+        + "  ".join(f"{mark} {state}" for state, mark in SLOT_MARKS.items()),
+    ]
+    if not grid["chains"]:
+        return [*lines, f"no batches yet: natprog experiment launch {experiment['id']} --batches N"]
+    lines.append("")
+    label = f"{'batch':>5} {'cond':<4}  "
+    if generations >= 10:
+        lines.append(
+            " " * len(label) + "".join(str(g // 10 or " ") for g in range(1, generations + 1))
+        )
+    lines.append(label + "".join(str(g % 10) for g in range(1, generations + 1)))
+    for chain in grid["chains"]:
+        marks = "".join(SLOT_MARKS.get(s["status"], "?") for s in chain["slots"])
+        lines.append(f"{chain['batch']:>5} {chain['condition']:<4}  {marks}")
+    if grid["active"]:
+        lines += ["", "active sessions:"]
+        for a in grid["active"]:
+            left = "" if a["seconds_left"] is None else f", {a['seconds_left']:.0f} s left"
+            lines.append(
+                f"  session {a['session_id']} ({a['prolific_pid']}): chain {a['chain_id']} "
+                f"generation {a['generation']} {a['condition']}, {a['phase']}, "
+                f"{plural(a['built'], 'goal')} built{left}, "
+                f"seen {a['last_seen_seconds']:.0f} s ago"
+            )
+    return lines
+
+
+@experiment_app.command("status")
+def status_command(experiment_id: IdArg, as_json: JsonOpt = False) -> None:
+    """Chains × generations with each slot's state, and the sessions running now."""
+    from natprog.study import experiments
+
+    with database() as db:
+        grid = experiments.status_grid(db, experiments.get(db, experiment_id))
+    if as_json:
+        print_json(grid)
+        return
+    for line in grid_lines(grid):
+        echo(line)
+
+
+# -- natprog export / bonus ---------------------------------------------------------------------
+OutOpt = Annotated[Path, typer.Option("--out", help="File to write.", show_default=False)]
+
+
+@app.command("export")
+def export_command(
+    experiment_id: IdArg, out: OutOpt, pseudonymise: PseudonymiseOpt = False
+) -> None:
+    """Write an experiment's data as a zip: a CSV per table, events.jsonl, config, README,
+    bonus.csv."""
+    from natprog.study.export import write_export
+
+    with database() as db:
+        try:
+            info = write_export(db, experiment_id, out, pseudonymise)
+        except OSError as err:
+            raise ValueError(f"cannot write {out}: {err.strerror or err}") from None
+    rows = info.rows
+    variant = "pseudonymised" if pseudonymise else "with Prolific IDs"
+    echo(
+        f"wrote {out} ({variant}): {plural(rows['participants'], 'participant')}, "
+        f"{plural(rows['sessions'], 'session')}, {plural(rows['events'], 'event')}"
+    )
+
+
+@app.command("bonus")
+def bonus_command(experiment_id: IdArg, out: OutOpt, pseudonymise: PseudonymiseOpt = False) -> None:
+    """Write the bonuses in Prolific's bulk format (PID,amount): bonus per goal × goals built."""
+    from natprog.study.export import bonus_csv_for
+
+    with database() as db:
+        text = bonus_csv_for(db, experiment_id, pseudonymise)
+    _write_text(out, text)
+    amounts = [float(line.rsplit(",", 1)[1]) for line in text.splitlines()]
+    echo(f"wrote {out}: {plural(len(amounts), 'participant')} to pay, {sum(amounts):.2f} in total")

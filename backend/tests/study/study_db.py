@@ -1,0 +1,150 @@
+"""A real, migrated study database with a small experiment that went through the study layer.
+
+Shared by the export tests and the experimenter CLI's tests: everything is made by the same
+functions the API calls (create, launch, enter, advance, dp_teach, finish, abandon), except
+the goals built, which are set directly so the test does not have to solve recipes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from alembic import command
+from alembic.config import Config
+from sqlalchemy.orm import Session
+
+from natprog.db import make_engine, session_factory
+from natprog.db.models import PlannerJob, StudySession, utcnow
+from natprog.study import assignment, events, experiments, sessions
+from natprog.study.config import ExperimentConfig
+
+REPO = Path(__file__).resolve().parents[3]
+
+# Prolific-like IDs (24 hex digits), so that a raw one anywhere in an export is unmistakable.
+P1 = ("5f0c1d2e3a4b5c6d7e8f9a01", "65aa00bb11cc22dd33ee44ff", "5f0c1d2e3a4b5c6d7e8f9b01")
+P2 = ("5f0c1d2e3a4b5c6d7e8f9a02", "65aa00bb11cc22dd33ee44ff", "5f0c1d2e3a4b5c6d7e8f9b02")
+# Enters when every place is taken: only their PID is recorded (in an entry_wait event).
+P3 = ("5f0c1d2e3a4b5c6d7e8f9a03", "65aa00bb11cc22dd33ee44ff", "5f0c1d2e3a4b5c6d7e8f9b03")
+OTHER = ("5f0c1d2e3a4b5c6d7e8f9a99", "65aa00bb11cc22dd33ee4499", "5f0c1d2e3a4b5c6d7e8f9b99")
+BONUS_PER_GOAL = 0.35
+
+
+def migrated_sqlite(directory: Path) -> str:
+    """A new SQLite file brought to the latest schema by Alembic, as `natprog migrate` does."""
+    url = f"sqlite:///{directory / 'study.db'}"
+    cfg = Config(str(REPO / "alembic.ini"))
+    cfg.attributes["database_url"] = url
+    command.upgrade(cfg, "head")
+    return url
+
+
+@dataclass
+class Study:
+    """What was made, for the assertions."""
+
+    url: str
+    experiment_id: str
+    other_id: str
+    completed_pid: str
+    active_pid: str
+    goals_built: int
+    tokens: list[str] = field(default_factory=list)
+
+    @property
+    def raw_ids(self) -> set[str]:
+        return {*P1, *P2, P3[0]}
+
+
+def _session(db: Session, token: str | None) -> StudySession:
+    assert token is not None
+    return sessions.by_token(db, token)
+
+
+def populate(url: str) -> Study:
+    """Experiment with a dp and an np chain of 3 generations and, in generation 1:
+
+    - P1 (dp): consent, task, teaches a macro, builds 3 goals, answers the questionnaire
+      (mentioning their own PID in a comment) — completed;
+    - P2 (np): in the task, with a UI event and a finished planner job — active;
+    - P3: enters when both places are leased and is told to wait (an entry_wait event that
+      names their PID, and no participant row);
+    - and a second experiment with a participant of its own, which the export must leave out.
+    """
+    engine = make_engine(url)
+    factory = session_factory(engine)
+    with factory() as db:
+        config = ExperimentConfig(
+            name="export test",
+            conditions=["dp", "np"],
+            generations=3,
+            bonus_per_goal=BONUS_PER_GOAL,
+            completion_code="DONE1234",
+            no_place_code="FULL1234",
+        )
+        experiment = experiments.create(db, config)
+        experiments.launch(db, experiment, 1)
+
+        e1 = assignment.enter(db, experiment.id, *P1)
+        e2 = assignment.enter(db, experiment.id, *P2)
+        waiting = assignment.enter(db, experiment.id, *P3)
+        assert (e1.kind, e2.kind, waiting.kind) == ("session", "session", "wait")
+
+        s1 = _session(db, e1.token)
+        assert s1.condition == "dp"
+        sessions.advance(db, s1, "instructions", agree=True)
+        sessions.advance(db, s1, "task")
+        sessions.dp_teach(db, s1, "two_wood", ["input wood", "input wood"])
+        sessions.record_ui_event(db, s1, "open_recipe_book", {"page": 1})
+        goals = list(sessions.context_for(s1, config).goals)[:3]
+        s1.built = goals
+        db.commit()
+        sessions.advance(db, s1, "questionnaire")
+        sessions.finish(
+            db, s1, {"difficulty": 5, "comments": f"fun! my prolific id is {P1[0]} btw"}
+        )
+
+        s2 = _session(db, e2.token)
+        assert s2.condition == "np"
+        sessions.advance(db, s2, "instructions", agree=True)
+        sessions.advance(db, s2, "task")
+        s2.built = goals[:1]  # not completed: no bonus
+        sessions.record_ui_event(db, s2, "filter_library", {"text": "plank"})
+        now = utcnow()
+        db.add(
+            PlannerJob(
+                id="job0000000000001",
+                experiment_id=experiment.id,
+                session_id=s2.id,
+                status="failed",
+                goal="wood_plank",
+                hint="planks from wood",
+                system="np",
+                proposer="naive",
+                cancel_requested=False,
+                result={"actions": [], "reason": "no plan"},
+                created_at=now,
+                started_at=now,
+                finished_at=now,
+                seconds=0.25,
+            )
+        )
+        events.log(db, experiment.id, "job_finished", {"job_id": "job0000000000001"}, s2)
+        db.commit()
+
+        other = experiments.create(db, ExperimentConfig(name="other", conditions=["dp"]))
+        experiments.launch(db, other, 1)
+        e_other = assignment.enter(db, other.id, *OTHER)
+        assert e_other.kind == "session"
+
+        study = Study(
+            url=url,
+            experiment_id=experiment.id,
+            other_id=other.id,
+            completed_pid=P1[0],
+            active_pid=P2[0],
+            goals_built=len(goals),
+            tokens=[t for t in (e1.token, e2.token, e_other.token) if t],
+        )
+    engine.dispose()
+    return study
