@@ -30,6 +30,15 @@ def get_db(services: ServicesDep) -> Iterator[Session]:
 DbDep = Annotated[Session, Depends(get_db)]
 
 
+def get_read_db(services: ServicesDep) -> Iterator[Session]:
+    """For requests that only read: on SQLite they never wait for the write lock."""
+    with services.read_sessions() as db:
+        yield db
+
+
+ReadDbDep = Annotated[Session, Depends(get_read_db)]
+
+
 def _bearer(authorization: str | None) -> str | None:
     if authorization and authorization.lower().startswith("bearer "):
         return authorization[7:].strip()
@@ -43,6 +52,15 @@ def get_participant(
 
 
 ParticipantDep = Annotated[StudySession, Depends(get_participant)]
+
+
+def get_reading_participant(
+    db: ReadDbDep, authorization: Annotated[str | None, Header()] = None
+) -> StudySession:
+    return sessions.by_token(db, _bearer(authorization))
+
+
+ReadParticipantDep = Annotated[StudySession, Depends(get_reading_participant)]
 
 
 def require_admin(

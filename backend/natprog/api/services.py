@@ -29,6 +29,12 @@ class Services:
         self.settings = settings
         self.engine: Engine = make_engine(settings.database_url)
         self.sessions: sessionmaker = session_factory(self.engine)
+        self.read_engine: Engine = (
+            make_engine(settings.database_url, read_only=True)
+            if self.engine.dialect.name == "sqlite"
+            else self.engine
+        )
+        self.read_sessions: sessionmaker = session_factory(self.read_engine)
         self.admin_token = settings.resolved_admin_token()
         self.runner: JobRunner = runner or LocalProcessRunner(workers=settings.workers)
         self._stop = threading.Event()
@@ -62,6 +68,7 @@ class Services:
             thread.join(timeout=5)
         self.runner.shutdown()
         self.engine.dispose()
+        self.read_engine.dispose()
 
     # -- embeddings -----------------------------------------------------------------------
     def similarity(self, query: str, texts: list[str]) -> Mapping[str, float]:
@@ -98,7 +105,7 @@ class Services:
             if not active:
                 continue
             try:
-                with self.sessions() as db:
+                with self.read_sessions() as db:
                     rows = db.execute(
                         select(PlannerJob, StudySession.task_ends_at)
                         .join(StudySession, StudySession.id == PlannerJob.session_id)

@@ -82,8 +82,11 @@ def _require_migrated(engine: Engine, url: str) -> None:
 
 
 @contextmanager
-def database() -> Iterator[Session]:
-    """A session on DATABASE_URL's database, after checking it has been migrated."""
+def database(read_only: bool = False) -> Iterator[Session]:
+    """A session on DATABASE_URL's database, after checking it has been migrated.
+
+    `read_only` (exports, status): on SQLite it reads a snapshot without taking the write
+    lock, so exporting during a live study never holds participants up."""
     from natprog.db import make_engine, session_factory
     from natprog.settings import get_settings
     from natprog.study.errors import StudyError
@@ -92,7 +95,7 @@ def database() -> Iterator[Session]:
     path = _sqlite_file(url)
     if path is not None and not path.is_file():  # checked first: the engine would create it
         raise ValueError(f"no database at {path}: {MIGRATE_HINT}")
-    engine = make_engine(url)
+    engine = make_engine(url, read_only=read_only)
     try:
         _require_migrated(engine, url)
         with session_factory(engine)() as db:
@@ -261,7 +264,7 @@ def list_command(as_json: JsonOpt = False) -> None:
 
     from natprog.db.models import Batch, Experiment, StudySession
 
-    with database() as db:
+    with database(read_only=True) as db:
         rows = []
         for experiment in db.scalars(select(Experiment).order_by(Experiment.created_at)):
             batches = db.scalar(
@@ -339,7 +342,7 @@ def status_command(experiment_id: IdArg, as_json: JsonOpt = False) -> None:
     """Chains × generations with each slot's state, and the sessions running now."""
     from natprog.study import experiments
 
-    with database() as db:
+    with database(read_only=True) as db:
         grid = experiments.status_grid(db, experiments.get(db, experiment_id))
     if as_json:
         print_json(grid)
@@ -360,7 +363,7 @@ def export_command(
     bonus.csv."""
     from natprog.study.export import write_export
 
-    with database() as db:
+    with database(read_only=True) as db:
         try:
             info = write_export(db, experiment_id, out, pseudonymise)
         except OSError as err:
@@ -378,7 +381,7 @@ def bonus_command(experiment_id: IdArg, out: OutOpt, pseudonymise: PseudonymiseO
     """Write the bonuses in Prolific's bulk format (PID,amount): bonus per goal × goals built."""
     from natprog.study.export import bonus_csv_for
 
-    with database() as db:
+    with database(read_only=True) as db:
         text = bonus_csv_for(db, experiment_id, pseudonymise)
     _write_text(out, text)
     amounts = [float(line.rsplit(",", 1)[1]) for line in text.splitlines()]

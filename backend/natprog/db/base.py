@@ -30,7 +30,10 @@ def is_sqlite(url: str) -> bool:
     return url.startswith("sqlite")
 
 
-def make_engine(url: str) -> Engine:
+def make_engine(url: str, *, read_only: bool = False) -> Engine:
+    """An engine for `url`. On SQLite, `read_only` engines begin deferred transactions: they
+    read a consistent WAL snapshot without taking the write lock, so polls and exports never
+    hold up a participant's write (on Postgres the flag changes nothing)."""
     if is_sqlite(url):
         path = url.split("///", 1)[-1]
         if path and path != ":memory:":
@@ -48,9 +51,9 @@ def make_engine(url: str) -> Engine:
 
         @event.listens_for(engine, "begin")
         def _sqlite_begin(conn) -> None:  # type: ignore[no-untyped-def]
-            # Take the write lock at the start of every transaction: read-then-write
+            # Writers take the write lock at the start of every transaction: read-then-write
             # transactions (assignment, state updates) can then never deadlock on upgrade.
-            conn.exec_driver_sql("BEGIN IMMEDIATE")
+            conn.exec_driver_sql("BEGIN" if read_only else "BEGIN IMMEDIATE")
 
         return engine
     return create_engine(url, pool_size=10, max_overflow=20, pool_pre_ping=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import pandas as pd
@@ -64,7 +65,9 @@ def results(db: Session, experiment_id: str) -> dict[str, Any]:
     # Regressions need variation; with a handful of sessions they are reported as missing.
     for key, fn in (("trends", generation_trends), ("effort", effort_effects)):
         try:
-            out[key] = _records(fn(data))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # degenerate fits on few sessions warn
+                out[key] = _records(fn(data))
         except Exception as err:
             out[key] = []
             out[f"{key}_error"] = f"not enough data yet ({type(err).__name__})"

@@ -7,7 +7,7 @@ from typing import Any
 from fastapi import APIRouter, Depends, Query, Response
 from sqlalchemy import select
 
-from natprog.api.deps import DbDep, ServicesDep, require_admin
+from natprog.api.deps import DbDep, ReadDbDep, ServicesDep, require_admin
 from natprog.api.schemas import LaunchBody, StatusBody
 from natprog.db.models import Event, Experiment, StudySession
 from natprog.study import experiments, results, slots
@@ -33,13 +33,13 @@ def create_experiment(config: ExperimentConfig, db: DbDep, services: ServicesDep
 
 
 @router.get("/experiments")
-def list_experiments(db: DbDep, services: ServicesDep) -> list[dict[str, Any]]:
+def list_experiments(db: ReadDbDep, services: ServicesDep) -> list[dict[str, Any]]:
     rows = db.scalars(select(Experiment).order_by(Experiment.created_at.desc())).all()
     return [{**experiments.summary(e), **_links(services, e.id)} for e in rows]
 
 
 @router.get("/experiments/{experiment_id}")
-def get_experiment(experiment_id: str, db: DbDep, services: ServicesDep) -> dict[str, Any]:
+def get_experiment(experiment_id: str, db: ReadDbDep, services: ServicesDep) -> dict[str, Any]:
     experiment = experiments.get(db, experiment_id)
     return {**experiments.summary(experiment), **_links(services, experiment.id)}
 
@@ -58,12 +58,12 @@ def set_status(experiment_id: str, body: StatusBody, db: DbDep) -> dict[str, Any
 
 
 @router.get("/experiments/{experiment_id}/grid")
-def grid(experiment_id: str, db: DbDep) -> dict[str, Any]:
+def grid(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     return experiments.status_grid(db, experiments.get(db, experiment_id))
 
 
 @router.get("/experiments/{experiment_id}/results")
-def get_results(experiment_id: str, db: DbDep) -> dict[str, Any]:
+def get_results(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     experiments.get(db, experiment_id)
     return results.results(db, experiment_id)
 
@@ -79,7 +79,7 @@ def reopen_slot(slot_id: int, db: DbDep) -> dict[str, Any]:
 
 
 @router.get("/sessions/{session_id}/events")
-def session_events(session_id: int, db: DbDep) -> dict[str, Any]:
+def session_events(session_id: int, db: ReadDbDep) -> dict[str, Any]:
     session = db.get(StudySession, session_id)
     if session is None:
         raise NotFound(f"no session {session_id}")
@@ -108,7 +108,7 @@ def session_events(session_id: int, db: DbDep) -> dict[str, Any]:
 
 
 @router.get("/experiments/{experiment_id}/export")
-def export(experiment_id: str, db: DbDep, pseudonymise: bool = Query(False)) -> Response:
+def export(experiment_id: str, db: ReadDbDep, pseudonymise: bool = Query(False)) -> Response:
     from natprog.study.export import export_zip
 
     experiments.get(db, experiment_id)
@@ -122,7 +122,7 @@ def export(experiment_id: str, db: DbDep, pseudonymise: bool = Query(False)) -> 
 
 
 @router.get("/experiments/{experiment_id}/bonus.csv")
-def bonus(experiment_id: str, db: DbDep, pseudonymise: bool = Query(False)) -> Response:
+def bonus(experiment_id: str, db: ReadDbDep, pseudonymise: bool = Query(False)) -> Response:
     from natprog.study.export import bonus_csv_for
 
     experiments.get(db, experiment_id)

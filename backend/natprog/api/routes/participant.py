@@ -11,7 +11,13 @@ from typing import Any
 
 from fastapi import APIRouter, status
 
-from natprog.api.deps import DbDep, ParticipantDep, ServicesDep
+from natprog.api.deps import (
+    DbDep,
+    ParticipantDep,
+    ReadDbDep,
+    ReadParticipantDep,
+    ServicesDep,
+)
 from natprog.api.schemas import (
     EnterBody,
     FinishBody,
@@ -33,7 +39,7 @@ MAX_WORKSPACE_BYTES = 200_000
 
 
 @router.get("/api/experiments/{experiment_id}/public")
-def public_info(experiment_id: str, db: DbDep) -> dict[str, Any]:
+def public_info(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     """What the entry page may show before a participant has a session."""
     experiment = experiments.get(db, experiment_id)
     config = experiments.config_of(experiment)
@@ -62,7 +68,7 @@ def enter(experiment_id: str, body: EnterBody, db: DbDep) -> dict[str, Any]:
 
 
 @router.get("/api/session")
-def get_session(session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+def get_session(session: ReadParticipantDep, db: ReadDbDep) -> dict[str, Any]:
     return sessions.view(db, session)
 
 
@@ -99,7 +105,7 @@ def submit_job(
 
 
 @router.get("/api/session/jobs/{job_id}")
-def get_job(job_id: str, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+def get_job(job_id: str, session: ReadParticipantDep, db: ReadDbDep) -> dict[str, Any]:
     return search_jobs.get(db, session, job_id)
 
 
