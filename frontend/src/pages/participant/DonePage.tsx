@@ -1,0 +1,42 @@
+import { useEffect, useState } from 'react';
+import { useSession } from './session';
+import { CompletionCode } from '../../components/CompletionCode';
+import { MessagePage } from '../../components/MessagePage';
+
+export const REDIRECT_SECONDS = 8;
+
+/** The end: the completion code, and back to Prolific after a short delay. */
+export function DonePage() {
+  const { session } = useSession();
+  const code = session.completion_code;
+  const url = session.redirect_url;
+  const [left, setLeft] = useState(REDIRECT_SECONDS);
+  // ?noredirect=1 keeps the page (for testing the page itself).
+  const stay = new URLSearchParams(window.location.search).has('noredirect');
+  const built = session.goals.filter((g) => g.built).length;
+
+  useEffect(() => {
+    if (!url || stay) return;
+    if (left <= 0) {
+      window.location.assign(url);
+      return;
+    }
+    const t = setTimeout(() => setLeft((n) => n - 1), 1000);
+    return () => clearTimeout(t);
+  }, [left, url, stay]);
+
+  return (
+    <MessagePage title="Thank you!" tone="success" testId="done-page">
+      <p>
+        You have finished the study. You built <strong>{built}</strong> of {session.goals.length} goal items
+        {session.bonus_per_goal ? `, a bonus of $${(built * session.bonus_per_goal).toFixed(2)}` : ''}.
+      </p>
+      <CompletionCode code={code} url={url} />
+      {url && !stay && (
+        <p className="muted small" aria-live="polite" data-testid="redirect-countdown">
+          {left > 0 ? `Taking you back to Prolific in ${left} s…` : 'Taking you back to Prolific…'}
+        </p>
+      )}
+    </MessagePage>
+  );
+}

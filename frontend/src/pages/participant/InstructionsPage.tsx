@@ -1,0 +1,142 @@
+// Instructions and a short interactive tutorial for the session's mode, then the task starts.
+import { useEffect, useRef, useState, type ReactNode } from 'react';
+import { useSession } from './session';
+import {
+  CraftingPractice,
+  DpIntro,
+  DpPractice,
+  GoalIntro,
+  RecipeIntro,
+  SearchIntro,
+  SearchPractice,
+  TimeIntro,
+} from './tutorial';
+import type { Mode, SessionView } from '../../api/types';
+
+interface Step {
+  id: string;
+  title: string;
+  body: ReactNode;
+}
+
+export function tutorialSteps(mode: Mode, session: SessionView, onPractice: (what: string) => void): Step[] {
+  const book = session.recipe_book;
+  const steps: Step[] = [
+    { id: 'goal', title: 'Goal', body: <GoalIntro session={session} /> },
+    {
+      id: 'crafting',
+      title: 'Crafting',
+      body: (
+        <>
+          <p>
+            You have two <strong>input slots</strong>. Put two items in (<em>input</em>), then <em>craft</em>: if the recipe
+            book has a recipe for that pair, they become a new item in your inventory. <em>Clear</em> empties the slots.
+          </p>
+          <CraftingPractice book={book} onEvent={onPractice} />
+        </>
+      ),
+    },
+    { id: 'recipes', title: 'Recipes and inventory', body: <RecipeIntro session={session} /> },
+  ];
+  if (mode === 'dp') {
+    steps.push(
+      { id: 'programs', title: 'Programs', body: <DpIntro /> },
+      { id: 'practice', title: 'Try it', body: <DpPractice book={book} /> },
+    );
+  } else {
+    steps.push(
+      { id: 'search', title: 'Search problems', body: <SearchIntro /> },
+      { id: 'practice', title: 'Try it', body: <SearchPractice book={book} mode={mode} /> },
+    );
+  }
+  steps.push({ id: 'time', title: 'Time', body: <TimeIntro session={session} /> });
+  return steps;
+}
+
+export default function InstructionsPage() {
+  const { api, session, setSession, log, problem } = useSession();
+  const [index, setIndex] = useState(0);
+  const [busy, setBusy] = useState(false);
+  const [error, setError] = useState<string | null>(null);
+  const heading = useRef<HTMLHeadingElement>(null);
+  const mode = session.mode;
+  const steps = tutorialSteps(mode, session, (what) => log('tutorial_step', { step: 'crafting', practice: what }));
+  const step = steps[index];
+  const last = index === steps.length - 1;
+  const minutes = Math.round(session.session_seconds / 60);
+
+  useEffect(() => {
+    log('open_tutorial', { mode });
+  }, [log, mode]);
+
+  useEffect(() => {
+    log('tutorial_step', { step: step.id, index });
+    heading.current?.focus();
+    // eslint-disable-next-line react-hooks/exhaustive-deps
+  }, [index]);
+
+  const start = async () => {
+    setBusy(true);
+    setError(null);
+    log('tutorial_done', { mode, steps: steps.length });
+    try {
+      setSession(await api.setPhase('task'));
+    } catch (err) {
+      setError(problem(err));
+      setBusy(false);
+    }
+  };
+
+  return (
+    <main className="page page-medium" data-testid="instructions-page" data-mode={mode}>
+      <div className="card tutorial">
+        <nav className="stepper" aria-label="Instructions progress">
+          <ol>
+            {steps.map((s, i) => (
+              <li key={s.id} className={i === index ? 'step-current' : i < index ? 'step-done' : ''}>
+                <button
+                  type="button"
+                  onClick={() => setIndex(i)}
+                  disabled={i > index}
+                  aria-current={i === index ? 'step' : undefined}
+                  data-testid={`tutorial-step-${s.id}`}
+                >
+                  <span className="step-num">{i < index ? '✓' : i + 1}</span>
+                  <span className="step-title">{s.title}</span>
+                </button>
+              </li>
+            ))}
+          </ol>
+        </nav>
+        <section className="tutorial-body prose" aria-labelledby="tutorial-title" data-testid={`tutorial-${step.id}`}>
+          <p className="muted small">
+            Step {index + 1} of {steps.length}
+          </p>
+          <h1 id="tutorial-title" ref={heading} tabIndex={-1}>
+            {step.title}
+          </h1>
+          {step.body}
+        </section>
+        {error && (
+          <p className="alert alert-error" role="alert">
+            {error}
+          </p>
+        )}
+        <footer className="tutorial-nav">
+          <button type="button" className="btn" onClick={() => setIndex((i) => Math.max(0, i - 1))} disabled={index === 0} data-testid="tutorial-back">
+            ← Back
+          </button>
+          {last ? (
+            <button type="button" className="btn btn-primary btn-large" onClick={() => void start()} disabled={busy} data-testid="start-task">
+              {busy ? 'Starting…' : `Start the ${minutes}-minute task`}
+            </button>
+          ) : (
+            <button type="button" className="btn btn-primary" onClick={() => setIndex((i) => i + 1)} data-testid="tutorial-next">
+              Next →
+            </button>
+          )}
+        </footer>
+      </div>
+    </main>
+  );
+}

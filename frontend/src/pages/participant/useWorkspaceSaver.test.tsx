@@ -1,0 +1,59 @@
+import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
+import { act, renderHook } from '@testing-library/react';
+import { useWorkspaceSaver } from './useWorkspaceSaver';
+import { ApiError } from '../../api/http';
+
+describe('saving the workspace', () => {
+  beforeEach(() => vi.useFakeTimers());
+  afterEach(() => vi.useRealTimers());
+
+  it('saves once, a second after the last edit, based on the current revision', async () => {
+    const saveWorkspace = vi.fn(async (_ws: Record<string, unknown>, base: number) => ({ workspace_rev: base + 1 }));
+    const state = { blocks: { languageVersion: 0, blocks: [] } };
+    const { result } = renderHook(() => useWorkspaceSaver({ api: { saveWorkspace }, initialRev: 4, read: () => state, onConflict: vi.fn() }));
+    act(() => {
+      result.current.markDirty();
+      vi.advanceTimersByTime(500);
+      result.current.markDirty();
+    });
+    expect(result.current.status).toBe('pending');
+    await act(async () => {
+      vi.advanceTimersByTime(999);
+    });
+    expect(saveWorkspace).not.toHaveBeenCalled();
+    await act(async () => {
+      vi.advanceTimersByTime(1);
+    });
+    expect(saveWorkspace).toHaveBeenCalledTimes(1);
+    expect(saveWorkspace).toHaveBeenCalledWith(state, 4);
+    expect(result.current.status).toBe('saved');
+    expect(result.current.rev()).toBe(5);
+    act(() => result.current.markDirty());
+    await act(async () => {
+      vi.advanceTimersByTime(1000);
+    });
+    expect(saveWorkspace).toHaveBeenLastCalledWith(state, 5);
+  });
+
+  it('stops saving on a 409 (another tab) until reset', async () => {
+    const saveWorkspace = vi.fn(async () => {
+      throw new ApiError(409, 'the workspace was changed in another tab or window: reload to continue');
+    });
+    const onConflict = vi.fn();
+    const { result } = renderHook(() => useWorkspaceSaver({ api: { saveWorkspace }, initialRev: 0, read: () => ({}), onConflict }));
+    act(() => result.current.markDirty());
+    await act(async () => {
+      vi.advanceTimersByTime(1000);
+    });
+    expect(onConflict).toHaveBeenCalledTimes(1);
+    expect(result.current.status).toBe('conflict');
+    act(() => result.current.markDirty());
+    await act(async () => {
+      vi.advanceTimersByTime(5000);
+    });
+    expect(saveWorkspace).toHaveBeenCalledTimes(1);
+    act(() => result.current.reset(7));
+    expect(result.current.status).toBe('saved');
+    expect(result.current.rev()).toBe(7);
+  });
+});
