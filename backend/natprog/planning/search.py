@@ -19,7 +19,7 @@ failures, which is why the first plan found is the literal enumeration's.
 
 from __future__ import annotations
 
-import time
+import gc
 from collections.abc import Callable, Iterator, Mapping
 from typing import Literal
 
@@ -204,40 +204,42 @@ class Search:
     def top_level(
         self, goal: str, hint: str, start: State, beam: list[BeamElement], max_len: int
     ) -> PlanNode | None:
-        g = item_id(goal)
-        before = start.counts[g]
-        failed: set[tuple[State, int]] = set()
-
-        def dfs(state: State, left: int) -> list[Realised] | None:
-            if left == 0:
-                return [] if state.counts[g] > before else None
-            if (state, left) in failed:
-                return None
-            # Inputs that cannot help are skipped unexecuted: with both slots full they fail,
-            # a crafted item not in the inventory cannot be input, and an input as the last
-            # step cannot make the goal (a shorter plan would have been found already).
-            no_inputs = left == 1 or len(state.slots) == 2
-            counts = state.counts
-            for element in beam:
-                if (
-                    type(element) is int
-                    and element < N_ITEMS
-                    and (no_inputs or (element not in RAW_IDS and counts[element] == 0))
-                ):
-                    continue
-                for nxt, realised in self._apply(element, state, goal):
-                    rest = dfs(nxt, left - 1)
-                    if rest is not None:
-                        return [realised, *rest]
-            if len(failed) >= MEMO_LIMIT:
-                failed.clear()
-            failed.add((state, left))
-            return None
-
+        self._goal, self._beam = goal, beam
+        self._g = item_id(goal)
+        self._before = start.counts[self._g]
+        self._failed: set[tuple[State, int]] = set()
         for length in range(1, max_len + 1):
-            steps = dfs(start, length)
+            steps = self._dfs(start, length)
             if steps is not None:
                 return root_tree(goal, hint, steps)
+        return None
+
+    def _dfs(self, state: State, left: int) -> list[Realised] | None:
+        """The first plan of exactly `left` more steps from `state`, in beam order."""
+        if left == 0:
+            return [] if state.counts[self._g] > self._before else None
+        failed = self._failed
+        if (state, left) in failed:
+            return None
+        # Inputs that cannot help are skipped unexecuted: with both slots full they fail,
+        # a crafted item not in the inventory cannot be input, and an input as the last
+        # step cannot make the goal (a shorter plan would have been found already).
+        no_inputs = left == 1 or len(state.slots) == 2
+        counts = state.counts
+        for element in self._beam:
+            if (
+                type(element) is int
+                and element < N_ITEMS
+                and (no_inputs or (element not in RAW_IDS and counts[element] == 0))
+            ):
+                continue
+            for nxt, realised in self._apply(element, state, self._goal):
+                rest = self._dfs(nxt, left - 1)
+                if rest is not None:
+                    return [realised, *rest]
+        if len(failed) >= MEMO_LIMIT:
+            failed.clear()
+        failed.add((state, left))
         return None
 
 
@@ -286,17 +288,25 @@ def solve(
     budget = Budget(timeout=timeout, max_expansions=max_expansions, cancelled=cancelled)
     beam = outer_beam(library, proposer, hint, similarity, beam_size)
     search = (search_cls or Search)(book, library, budget)
-    t0 = time.perf_counter()
+    # A search allocates millions of small objects and makes no reference cycles, so the
+    # cyclic garbage collector only adds pauses — up to 0.4 s at a million live objects —
+    # that delay the reaction to a cancel or a deadline. It is paused for the search; the
+    # memo tables are freed by reference counting when `search` goes.
+    collecting = gc.isenabled()
+    gc.disable()
     try:
         tree = search.top_level(goal, hint, state, beam, max_len)
         status = "solved" if tree is not None else "failed"
     except Stop as stop:
         tree, status = None, stop.status
+    finally:
+        if collecting:
+            gc.enable()
     return PlanResult(
         status=status,  # type: ignore[arg-type]
         tree=tree,
         expansions=budget.expansions,
-        seconds=time.perf_counter() - t0,
+        seconds=budget.seconds,  # from the budget's start: the same clock as the deadline
         proposer=proposer,
         stats={"beam": len(beam), "library_size": len(library)},
     )
