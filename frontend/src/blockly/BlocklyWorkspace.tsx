@@ -4,7 +4,7 @@ import { forwardRef, useEffect, useImperativeHandle, useRef } from 'react';
 import * as Blockly from 'blockly/core';
 import type { Mode } from '../api/types';
 import { registerBlocks, setMacroNames, startingWorkspace, toolboxFor } from './blocks';
-import type { SerializedWorkspace } from './program';
+import { BLOCK, type SerializedWorkspace } from './program';
 
 /** Where Blockly's sprites, cursors and sounds are served from (copied by scripts/copy-blockly-media.mjs). */
 export const BLOCKLY_MEDIA = '/blockly-media/';
@@ -26,6 +26,27 @@ function craftTheme(): Blockly.Theme {
     },
   });
   return theme;
+}
+
+/** data-testid of the fields that end-to-end tests need to find, by block type and field. */
+const FIELD_TEST_IDS: Record<string, Record<string, string>> = {
+  [BLOCK.define]: { NAME: 'define-name' },
+  [BLOCK.input]: { ITEM: 'input-item' },
+  [BLOCK.call]: { MACRO: 'call-macro' },
+  [BLOCK.search]: { GOAL: 'search-goal', HINT: 'search-hint' },
+};
+
+/** Label blocks' SVG with stable test ids (`block-<type>`, `data-block-id`, field ids). */
+function tagBlocks(workspace: Blockly.WorkspaceSvg): void {
+  for (const block of workspace.getAllBlocks(false)) {
+    const root = block.getSvgRoot();
+    if (!root || root.getAttribute('data-block-id') === block.id) continue;
+    root.setAttribute('data-testid', `block-${block.type}`);
+    root.setAttribute('data-block-id', block.id);
+    for (const [name, testId] of Object.entries(FIELD_TEST_IDS[block.type] ?? {})) {
+      block.getField(name)?.getSvgRoot()?.setAttribute('data-testid', testId);
+    }
+  }
 }
 
 export interface WorkspaceChange {
@@ -95,6 +116,7 @@ export const BlocklyWorkspace = forwardRef<BlocklyWorkspaceHandle, Props>(functi
     } finally {
       Blockly.Events.enable();
     }
+    tagBlocks(w);
     selected.current = null;
     flagged.current = null;
   };
@@ -120,6 +142,7 @@ export const BlocklyWorkspace = forwardRef<BlocklyWorkspaceHandle, Props>(functi
     load(initial);
 
     const listener = (e: Blockly.Events.Abstract) => {
+      if (e.type === Blockly.Events.BLOCK_CREATE) tagBlocks(workspace);
       if (e.type === Blockly.Events.SELECTED) {
         const id = (e as Blockly.Events.Selected).newElementId ?? null;
         // A click on the background deselects; keep the last chosen program as the target.

@@ -70,3 +70,9 @@ export function itemOrder(name: string): number {
   const i = ITEMS.indexOf(name as Item);
   return i < 0 ? ITEMS.length : i;
 }
+
+/** "10 minutes", "2.5 minutes", "1 minute" for a duration in seconds. */
+export function minutesText(seconds: number): string {
+  const m = Math.round((seconds / 60) * 10) / 10;
+  return `${m} minute${m === 1 ? '' : 's'}`;
+}

@@ -23,9 +23,8 @@ describe('the practice crafting rules', () => {
   });
 
   it('inputs raw materials freely and crafted items from the inventory', () => {
-    let r = applyAction(book, EMPTY_STATE, 'input wood_plank');
-    expect(r).toEqual({ ok: false, reason: 'no wood_plank in inventory' });
-    r = runActions(book, EMPTY_STATE, ['input wood', 'input grass', 'craft']);
+    expect(applyAction(book, EMPTY_STATE, 'input wood_plank')).toEqual({ ok: false, reason: 'no wood_plank in inventory' });
+    const r = runActions(book, EMPTY_STATE, ['input wood', 'input grass', 'craft']);
     expect(r.ok && r.state).toEqual({ inventory: { wood_plank: 1 }, slots: [] });
   });
 

@@ -1,4 +1,5 @@
 import { useState } from 'react';
+import { minutesText } from '../../craft/items';
 import { useSession } from './session';
 import { MessagePage } from '../../components/MessagePage';
 
@@ -8,7 +9,7 @@ export function ConsentPage() {
   const [busy, setBusy] = useState(false);
   const [error, setError] = useState<string | null>(null);
   const [declined, setDeclined] = useState(false);
-  const minutes = Math.round(session.session_seconds / 60);
+  const minutes = minutesText(session.session_seconds);
   const goals = session.goals.length;
   const bonus = session.bonus_per_goal;
 
@@ -51,7 +52,7 @@ export function ConsentPage() {
         <ul>
           <li>Read short instructions and try the blocks (about 3 minutes).</li>
           <li>
-            Build as many of {goals} goal items as you can in <strong>{minutes} minutes</strong>.
+            Build as many of {goals} goal items as you can in <strong>{minutes}</strong>.
           </li>
           <li>Answer a few short questions (about 2 minutes).</li>
         </ul>

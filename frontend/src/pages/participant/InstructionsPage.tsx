@@ -1,5 +1,6 @@
 // Instructions and a short interactive tutorial for the session's mode, then the task starts.
 import { useEffect, useRef, useState, type ReactNode } from 'react';
+import { minutesText } from '../../craft/items';
 import { useSession } from './session';
 import {
   CraftingPractice,
@@ -63,7 +64,7 @@ export default function InstructionsPage() {
   const steps = tutorialSteps(mode, session, (what) => log('tutorial_step', { step: 'crafting', practice: what }));
   const step = steps[index];
   const last = index === steps.length - 1;
-  const minutes = Math.round(session.session_seconds / 60);
+  const minutes = minutesText(session.session_seconds).replace(/ minutes?$/, '-minute');
 
   useEffect(() => {
     log('open_tutorial', { mode });
@@ -128,7 +129,7 @@ export default function InstructionsPage() {
           </button>
           {last ? (
             <button type="button" className="btn btn-primary btn-large" onClick={() => void start()} disabled={busy} data-testid="start-task">
-              {busy ? 'Starting…' : `Start the ${minutes}-minute task`}
+              {busy ? 'Starting…' : `Start the ${minutes} task`}
             </button>
           ) : (
             <button type="button" className="btn btn-primary" onClick={() => setIndex((i) => i + 1)} data-testid="tutorial-next">

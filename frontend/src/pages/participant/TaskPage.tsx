@@ -23,7 +23,7 @@ import { PlanView } from '../../components/PlanView';
 import { Spinner } from '../../components/MessagePage';
 import { HowItWorks } from './tutorial';
 import { ApiError } from '../../api/http';
-import { itemLabel } from '../../craft/items';
+import { itemLabel, minutesText } from '../../craft/items';
 import type { DPFailure, DPMacro, JobView, SessionView } from '../../api/types';
 
 type Feedback =
@@ -417,14 +417,14 @@ export default function TaskPage() {
   const timeUp = (session.seconds_left ?? 1) <= 0;
   const locked = busy !== null || running || timeUp || conflict;
   const libraryCount = session.library.length;
-  const minutes = Math.round(session.session_seconds / 60);
+  const minutes = minutesText(session.session_seconds);
 
   return (
     <div className="task-page" data-testid="task-page" data-mode={mode}>
       <header className="task-header">
         <div className="brand">
           <span className="brand-name">CraftLite</span>
-          <span className="muted small">Build the goal items in {minutes} minutes</span>
+          <span className="muted small">Build the goal items in {minutes}</span>
         </div>
         <div className="header-right">
           <button type="button" className="btn btn-ghost" onClick={() => openModal('help')} data-testid="help-button">

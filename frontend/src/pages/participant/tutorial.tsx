@@ -7,7 +7,7 @@ import type { Mode, SessionView } from '../../api/types';
 import { ItemIcon } from '../../components/ItemIcon';
 import { Inventory, Slots } from '../../components/StatePanel';
 import { PlanView } from '../../components/PlanView';
-import { CRAFTABLE_ITEMS, RAW_ITEMS, itemLabel } from '../../craft/items';
+import { CRAFTABLE_ITEMS, RAW_ITEMS, itemLabel, minutesText } from '../../craft/items';
 import { EMPTY_STATE, applyAction, runActions, type CraftState } from '../../craft/simulate';
 import { BlocklyWorkspace, type BlocklyWorkspaceHandle } from '../../blockly/BlocklyWorkspace';
 import { BLOCK, NONE, pickDpProgram, pickSearchProblem, type SerializedWorkspace } from '../../blockly/program';
@@ -32,11 +32,11 @@ export function Recipe({ item, inputs }: { item: string; inputs: string[] }) {
 // ---------------------------------------------------------------------------------------------
 
 export function GoalIntro({ session }: { session: SessionView }) {
-  const minutes = Math.round(session.session_seconds / 60);
+  const minutes = minutesText(session.session_seconds);
   return (
     <>
       <p>
-        In <strong>{minutes} minutes</strong>, build as many of these <strong>goal items</strong> as you can. Each goal you
+        In <strong>{minutes}</strong>, build as many of these <strong>goal items</strong> as you can. Each goal you
         build earns you a bonus of <strong>${session.bonus_per_goal.toFixed(2)}</strong>; building one once is enough.
       </p>
       <ul className="goal-preview">
@@ -188,7 +188,7 @@ export function DpPractice({ book }: { book: Record<string, string[]> }) {
   const ws = useRef<BlocklyWorkspaceHandle>(null);
   const recipe = practiceRecipe(book);
   const initial = useMemo(() => dpPracticeWorkspace(recipe), [recipe]);
-  const [result, setResult] = useState<{ ok: boolean; text: string } | null>(null);
+  const [result, setResult] = useState<{ ok: boolean; text: string; neutral?: boolean } | null>(null);
   const [state, setState] = useState<CraftState>(EMPTY_STATE);
   const run = () => {
     const program = pickDpProgram(ws.current?.save(), ws.current?.selectedId());
@@ -197,12 +197,11 @@ export function DpPractice({ book }: { book: Record<string, string[]> }) {
     const r = runActions(book, state, program.steps);
     if (r.ok) {
       setState(r.state);
-      setResult({
-        ok: true,
-        text: r.made.length
-          ? `It worked: you made ${r.made.map(itemLabel).join(', ')}. In the task, Teach would now save “${program.name}” to the library.`
-          : 'It ran, but made nothing yet: add the remaining steps.',
-      });
+      setResult(
+        r.made.length
+          ? { ok: true, text: `It worked: you made ${r.made.map(itemLabel).join(', ')}. In the task, Teach would now save “${program.name}” to the library.` }
+          : { ok: false, neutral: true, text: 'It ran, but made nothing yet: add the remaining steps.' },
+      );
     } else {
       setResult({ ok: false, text: `${r.message}. Nothing was changed. Fix the program and run it again.` });
     }
@@ -234,7 +233,11 @@ export function DpPractice({ book }: { book: Record<string, string[]> }) {
         </span>
       </div>
       {result && (
-        <p className={`practice-note ${result.ok ? 'practice-done' : 'practice-fail'}`} role="status" data-testid="practice-result">
+        <p
+          className={`practice-note ${result.ok ? 'practice-done' : result.neutral ? '' : 'practice-fail'}`}
+          role="status"
+          data-testid="practice-result"
+        >
           {result.ok ? '✓ ' : ''}
           {result.text}
         </p>
@@ -291,7 +294,7 @@ export function SearchPractice({ book, mode }: { book: Record<string, string[]>;
     () => ({ blocks: { languageVersion: 0, blocks: [{ type: BLOCK.search, x: 24, y: 24, fields: { GOAL: NONE, HINT: '' } }] } }),
     [],
   );
-  const [result, setResult] = useState<{ ok: boolean; text: string; plan?: boolean } | null>(null);
+  const [result, setResult] = useState<{ ok: boolean; text: string; hint?: string; goal?: string } | null>(null);
   const check = () => {
     const p = pickSearchProblem(ws.current?.save(), ws.current?.selectedId());
     if (!p) return setResult({ ok: false, text: 'There is no search problem: drag one in from the left.' });
@@ -307,8 +310,12 @@ export function SearchPractice({ book, mode }: { book: Record<string, string[]>;
     }
     setResult({
       ok: true,
-      plan: p.goal === PRACTICE_ITEM,
-      text: `That is a complete search problem. In the task, Run would now search for a plan to make ${itemLabel(p.goal)}, carry it out and show it, like this:`,
+      hint: p.hint,
+      goal: p.goal,
+      text:
+        p.goal === PRACTICE_ITEM
+          ? `That is a complete search problem. In the task, Run would now search for a plan to make ${itemLabel(p.goal)}, carry it out and show it, like this:`
+          : `That is a complete search problem: in the task, Run would now search for a plan to make ${itemLabel(p.goal)}. (Choose ${itemLabel(PRACTICE_ITEM)} to see what a plan looks like.)`,
     });
   };
   return (
@@ -331,9 +338,9 @@ export function SearchPractice({ book, mode }: { book: Record<string, string[]>;
             {result.ok ? '✓ ' : ''}
             {result.text}
           </p>
-          {result.ok && (
+          {result.ok && result.goal === PRACTICE_ITEM && (
             <PlanView
-              tree={{ goal: PRACTICE_ITEM, hint: 'your hint', steps: [`input ${recipe[0]}`, `input ${recipe[1]}`, 'craft'] }}
+              tree={{ goal: PRACTICE_ITEM, hint: result.hint ?? '', steps: [`input ${recipe[0]}`, `input ${recipe[1]}`, 'craft'] }}
               actions={[]}
             />
           )}
@@ -346,11 +353,11 @@ export function SearchPractice({ book, mode }: { book: Record<string, string[]>;
 // ---------------------------------------------------------------------------------------------
 
 export function TimeIntro({ session }: { session: SessionView }) {
-  const minutes = Math.round(session.session_seconds / 60);
+  const minutes = minutesText(session.session_seconds).replace(/ minutes?$/, '-minute');
   return (
     <>
       <p>
-        The <strong>{minutes}-minute timer</strong> starts when you press the button below; it is shown at the top right.
+        The <strong>{minutes} timer</strong> starts when you press the button below; it is shown at the top right.
         When time is up, or when you press <strong>I’m done</strong>, you answer a few short questions and get your
         completion code for Prolific.
       </p>
