@@ -24,7 +24,11 @@ BENCHMARKS: tuple[str, ...] = (
     "cancel_latency",
     "plan_quality",
     "memory",
+    "simulation",
 )
+# Sections written by scripts that run_all does not start (they need a server, a browser or
+# minutes of their own): included in RESULTS.md when their results exist.
+EXTERNAL: tuple[str, ...] = ("job_latency", "load_api", "frontend")
 QUICK_FLAG = {name: ["--quick"] for name in BENCHMARKS if name != "memory"}
 OBSERVATIONS = RESULTS_DIR / "observations.md"  # written by hand after reading the figures
 
@@ -93,6 +97,16 @@ def assemble(command: str, durations: dict[str, float]) -> str:
         for t in data["targets"]:
             rows.append((data["title"], t["figure"], t["value"], t["target"], met(t["met"])))
         sections.append(md.read_text().rstrip())
+    for name in EXTERNAL:
+        js, md = RESULTS_DIR / f"{name}.json", RESULTS_DIR / f"{name}.md"
+        if md.exists():
+            if js.exists():
+                data = json.loads(js.read_text())
+                for t in data.get("targets", []):
+                    rows.append(
+                        (data["title"], t["figure"], t["value"], t["target"], met(t["met"]))
+                    )
+            sections.append(md.read_text().rstrip())
     lines.append(markdown_table(("benchmark", "figure", "measured", "target", "met?"), rows))
     if durations:
         lines += [

@@ -28,7 +28,7 @@ from typing import Any, Protocol
 
 from natprog.craftlite import RecipeBook, State
 from natprog.jobs.runner import JobOutcome, PlanRequest
-from natprog.planning.search import solve
+from natprog.planning.search import release, solve
 from natprog.systems import library_from_json
 
 SEARCH_SYSTEMS = ("ds", "np")  # DP has no planner: its macros are run, never searched
@@ -156,5 +156,6 @@ def main(tasks: TaskQueue, results: Connection, cancelled: CancelFlag) -> None:
         try:
             results.send(("started", request.job_id))
             results.send(("done", execute(request, cancelled)))
+            release()  # free the finished search's memo now, while idle
         except (BrokenPipeError, EOFError):
             return  # the server closed our pipe: it has given up on us

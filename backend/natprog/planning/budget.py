@@ -37,6 +37,7 @@ class Budget:
         self.max_expansions = max_expansions
         self.cancelled = cancelled
         self.expansions = 0
+        self._polls = 0
         self._next_check = self._next()
 
     def _next(self) -> int:
@@ -47,6 +48,17 @@ class Budget:
         self.expansions += 1
         if self.expansions >= self._next_check:
             self.check()
+
+    def poll(self) -> None:
+        """Check the clock and the cancel flag now and then without counting an expansion:
+        for loops that replay memoised work, so that the deterministic count of expansions
+        does not depend on how often they run, yet a cancel is still noticed in time."""
+        self._polls += 1
+        if self._polls & (CHECK_EVERY - 1) == 0:
+            if self.cancelled is not None and self.cancelled():
+                raise Stop("cancelled")
+            if self.deadline is not None and time.monotonic() >= self.deadline:
+                raise Stop("timeout")
 
     def check(self) -> None:
         if self.max_expansions is not None and self.expansions >= self.max_expansions:

@@ -130,6 +130,7 @@ class Search:
             candidates = self._inner[key] = inner_propose(self.library, goal, inner)  # type: ignore[arg-type]
         g = item_id(goal)
         before = state.counts[g]
+        poll = self.budget.poll
         out: dict[State, Solution] = {}
         for cand in candidates:
             self.budget.tick()
@@ -147,6 +148,7 @@ class Search:
                 else:
                     for s, path in frontier.items():
                         for end, sub, entry in self.solutions(step.goal, s, inner):
+                            poll()
                             if end not in nxt:
                                 nxt[end] = (path, PlanNode(step.goal, step.hint, sub, entry))
                 frontier = nxt
@@ -234,6 +236,7 @@ class Search:
             ):
                 continue
             for nxt, realised in self._apply(element, state, self._goal):
+                self.budget.poll()
                 rest = self._dfs(nxt, left - 1)
                 if rest is not None:
                     return [realised, *rest]
@@ -262,6 +265,18 @@ def root_tree(goal: str, hint: str, steps: list[Realised]) -> PlanNode:
     return PlanNode(goal, hint, spliced, entry)
 
 
+# The last finished search, kept past solve()'s return: freeing its memo tables (up to a
+# million objects, ~0.1–0.3 s) would otherwise delay the answer to a cancel or a deadline.
+_retired: list[Search] = []
+
+
+def release() -> None:
+    """Free the last finished search's memory now; the next solve() does it anyway.
+
+    Worker processes call this once a result is sent, while they would be idle."""
+    _retired.clear()
+
+
 def solve(
     library: DSLibrary | NPLibrary,
     book: RecipeBook,
@@ -285,6 +300,7 @@ def solve(
     """
     require_craftable(goal)
     hint = check_hint(hint)
+    release()  # before the clock starts
     budget = Budget(timeout=timeout, max_expansions=max_expansions, cancelled=cancelled)
     beam = outer_beam(library, proposer, hint, similarity, beam_size)
     search = (search_cls or Search)(book, library, budget)
@@ -302,6 +318,7 @@ def solve(
     finally:
         if collecting:
             gc.enable()
+        _retired.append(search)
     return PlanResult(
         status=status,  # type: ignore[arg-type]
         tree=tree,
