@@ -6,7 +6,8 @@ import { StudyPage } from './pages/participant/StudyPage';
 import { HomePage, NotFoundPage } from './pages/NotFoundPage';
 
 // The console is a separate chunk: participants never download it.
-const AdminPlaceholder = lazy(() => import('./pages/admin/AdminPlaceholder').then((m) => ({ default: m.AdminPlaceholder })));
+const AdminHome = lazy(() => import('./pages/admin/AdminApp').then((m) => ({ default: m.AdminHome })));
+const AdminExperiment = lazy(() => import('./pages/admin/AdminApp').then((m) => ({ default: m.AdminExperiment })));
 
 /** The routes; the FastAPI server answers every non-/api path with index.html. */
 export function AppRoutes() {
@@ -15,8 +16,8 @@ export function AppRoutes() {
       <Routes>
         <Route path="/" element={<HomePage />} />
         <Route path="/study/:experimentId" element={<StudyPage />} />
-        <Route path="/admin" element={<AdminPlaceholder />} />
-        <Route path="/admin/experiments/:id" element={<AdminPlaceholder />} />
+        <Route path="/admin" element={<AdminHome />} />
+        <Route path="/admin/experiments/:id" element={<AdminExperiment />} />
         <Route path="*" element={<NotFoundPage />} />
       </Routes>
     </Suspense>

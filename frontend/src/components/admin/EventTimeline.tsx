@@ -1,0 +1,172 @@
+// One session's event timeline (GET /api/admin/sessions/{id}/events), in a dialog.
+import { useMemo, useState } from 'react';
+import type { AdminApi, SessionEvent, SessionEvents } from '../../api/admin';
+import { Modal } from '../Modal';
+import { Spinner } from '../MessagePage';
+import { usePoll } from './usePoll';
+import { CONDITION_LABELS } from './ResultsPlots';
+
+export function formatTime(iso: string): string {
+  const d = new Date(iso);
+  if (Number.isNaN(d.getTime())) return iso;
+  const pad = (n: number, w = 2) => String(n).padStart(w, '0');
+  return `${d.getFullYear()}-${pad(d.getMonth() + 1)}-${pad(d.getDate())} ${pad(d.getHours())}:${pad(d.getMinutes())}:${pad(d.getSeconds())}.${pad(d.getMilliseconds(), 3)}`;
+}
+
+export function payloadText(payload: unknown): string {
+  if (payload === null || payload === undefined) return '';
+  if (typeof payload === 'object' && Object.keys(payload as object).length === 0) return '';
+  return JSON.stringify(payload);
+}
+
+/** A kind's family, for colouring rows: job_*, dp_*, library_*, ui events, the rest. */
+export function kindFamily(kind: string): string {
+  if (kind.startsWith('job')) return 'job';
+  if (kind.startsWith('dp') || kind.startsWith('program')) return 'program';
+  if (kind.startsWith('library')) return 'library';
+  if (kind.startsWith('phase') || kind.startsWith('session') || kind.startsWith('slot')) return 'session';
+  return 'other';
+}
+
+function Row({ e }: { e: SessionEvent }) {
+  const [open, setOpen] = useState(false);
+  const text = payloadText(e.payload);
+  const long = text.length > 140;
+  return (
+    <tr data-testid="event-row" data-kind={e.kind} className={`event-${kindFamily(e.kind)}`}>
+      <td className="nowrap small">{formatTime(e.server_time)}</td>
+      <td className="num small">{e.session_time === null ? '–' : `${e.session_time.toFixed(1)} s`}</td>
+      <td>
+        <code>{e.kind}</code>
+      </td>
+      <td className="payload">
+        {long && !open ? (
+          <>
+            <code>{text.slice(0, 140)}…</code>{' '}
+            <button type="button" className="btn-link link-button small" onClick={() => setOpen(true)}>
+              more
+            </button>
+          </>
+        ) : long ? (
+          <>
+            <pre>{JSON.stringify(e.payload, null, 2)}</pre>
+            <button type="button" className="btn-link link-button small" onClick={() => setOpen(false)}>
+              less
+            </button>
+          </>
+        ) : (
+          <code>{text}</code>
+        )}
+      </td>
+    </tr>
+  );
+}
+
+interface Props {
+  api: AdminApi;
+  sessionId: number;
+  title?: string;
+  onClose: () => void;
+  onError: (err: unknown) => void;
+}
+
+export function EventTimeline({ api, sessionId, title, onClose, onError }: Props) {
+  const [data, setData] = useState<SessionEvents | null>(null);
+  const [error, setError] = useState<string | null>(null);
+  const [filter, setFilter] = useState('');
+  const live = data?.session.status === 'active';
+  usePoll(
+    async () => {
+      try {
+        setData(await api.sessionEvents(sessionId));
+        setError(null);
+      } catch (err) {
+        onError(err);
+        setError(err instanceof Error ? err.message : String(err));
+      }
+    },
+    data && !live ? null : 3000,
+    [sessionId],
+  );
+  const shown = useMemo(() => {
+    const q = filter.trim().toLowerCase();
+    const events = data?.events ?? [];
+    return q ? events.filter((e) => e.kind.toLowerCase().includes(q) || payloadText(e.payload).toLowerCase().includes(q)) : events;
+  }, [data, filter]);
+  const s = data?.session;
+  return (
+    <Modal title={title ?? `Session ${sessionId}`} onClose={onClose} size="large" testId="event-timeline">
+      {error && !data && (
+        <p className="alert alert-error" role="alert">
+          {error}
+        </p>
+      )}
+      {!data && !error && <Spinner label="Loading events…" />}
+      {s && (
+        <>
+          <dl className="session-facts" data-testid="session-facts">
+            <div>
+              <dt>status</dt>
+              <dd data-testid="session-status">{s.status}</dd>
+            </div>
+            <div>
+              <dt>phase</dt>
+              <dd>{s.phase}</dd>
+            </div>
+            <div>
+              <dt>condition</dt>
+              <dd>{CONDITION_LABELS[s.condition] ?? s.condition}</dd>
+            </div>
+            <div>
+              <dt>generation</dt>
+              <dd>{s.generation}</dd>
+            </div>
+            <div>
+              <dt>goals built</dt>
+              <dd>{s.built.length ? s.built.join(', ') : 'none'}</dd>
+            </div>
+            <div>
+              <dt>submissions</dt>
+              <dd>{s.submissions}</dd>
+            </div>
+            <div>
+              <dt>events</dt>
+              <dd data-testid="event-count">{data.events.length}</dd>
+            </div>
+          </dl>
+          <div className="timeline-tools">
+            <input
+              type="search"
+              className="filter"
+              placeholder="Filter by kind or payload…"
+              value={filter}
+              onChange={(e) => setFilter(e.target.value)}
+              aria-label="Filter events"
+              data-testid="event-filter"
+            />
+            <span className="muted small">
+              {shown.length} of {data.events.length} events{live ? ' · following live' : ''}
+            </span>
+          </div>
+          <div className="timeline-scroll">
+            <table className="admin-table compact timeline">
+              <thead>
+                <tr>
+                  <th>server time</th>
+                  <th className="num">session time</th>
+                  <th>kind</th>
+                  <th>payload</th>
+                </tr>
+              </thead>
+              <tbody>
+                {shown.map((e) => (
+                  <Row key={e.id} e={e} />
+                ))}
+              </tbody>
+            </table>
+          </div>
+        </>
+      )}
+    </Modal>
+  );
+}

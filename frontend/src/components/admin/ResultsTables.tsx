@@ -1,0 +1,114 @@
+// The regressions behind the results figure: slopes across generations (RQ2) and items built at
+// equal effort (RQ3), as the server's analysis reports them.
+import type { CoefRow, Results, SummaryRow } from '../../api/admin';
+import { fmt, fmtP } from './stats';
+import { CONDITION_LABELS } from './ResultsPlots';
+
+function Coef({ row }: { row: CoefRow }) {
+  return (
+    <>
+      <td className="num">{fmt(row.estimate)}</td>
+      <td className="num">
+        {row.ci_low === null && row.ci_high === null ? '–' : `[${fmt(row.ci_low)}, ${fmt(row.ci_high)}]`}
+      </td>
+      <td className="num">{fmtP(row.p)}</td>
+      <td className="muted small">{row.model}</td>
+    </>
+  );
+}
+
+const EFFORT_LABEL: Record<string, string> = { log_submissions: 'log submissions', library_size: 'library size' };
+
+export function ResultsTables({ results }: { results: Results }) {
+  return (
+    <div className="results-tables">
+      <section>
+        <h3>Items built per condition</h3>
+        <table className="admin-table compact" data-testid="summary-table">
+          <thead>
+            <tr>
+              <th>condition</th>
+              <th className="num">sessions</th>
+              <th className="num">mean</th>
+              <th className="num">95 % CI</th>
+            </tr>
+          </thead>
+          <tbody>
+            {results.by_condition.map((r: SummaryRow) => (
+              <tr key={r.condition}>
+                <td>{CONDITION_LABELS[r.condition] ?? r.condition}</td>
+                <td className="num">{r.n}</td>
+                <td className="num">{fmt(r.mean)}</td>
+                <td className="num">
+                  [{fmt(r.ci_low)}, {fmt(r.ci_high)}]
+                </td>
+              </tr>
+            ))}
+          </tbody>
+        </table>
+      </section>
+      <section>
+        <h3>Trends across generations</h3>
+        {results.trends_error && <p className="muted small">{results.trends_error}</p>}
+        {results.trends.length > 0 && (
+          <table className="admin-table compact" data-testid="trends-table">
+            <thead>
+              <tr>
+                <th>condition</th>
+                <th>term</th>
+                <th className="num">estimate</th>
+                <th className="num">95 % CI</th>
+                <th className="num">p</th>
+                <th>model</th>
+              </tr>
+            </thead>
+            <tbody>
+              {results.trends.map((r, i) => (
+                <tr key={i}>
+                  <td>{CONDITION_LABELS[r.condition] ?? r.condition}</td>
+                  <td>
+                    <code>{r.term}</code>
+                  </td>
+                  <Coef row={r} />
+                </tr>
+              ))}
+            </tbody>
+          </table>
+        )}
+      </section>
+      <section>
+        <h3>Effort</h3>
+        {results.effort_error && <p className="muted small">{results.effort_error}</p>}
+        {results.effort.length > 0 && (
+          <table className="admin-table compact" data-testid="effort-table">
+            <thead>
+              <tr>
+                <th>effort</th>
+                <th>term</th>
+                <th className="num">estimate</th>
+                <th className="num">95 % CI</th>
+                <th className="num">p</th>
+                <th>model</th>
+              </tr>
+            </thead>
+            <tbody>
+              {results.effort.map((r, i) => (
+                <tr key={i}>
+                  <td>{EFFORT_LABEL[r.effort] ?? r.effort}</td>
+                  <td>
+                    <code>{r.term}</code>
+                  </td>
+                  <Coef row={r} />
+                </tr>
+              ))}
+            </tbody>
+          </table>
+        )}
+        <p className="muted small">
+          Slopes: items built per generation, a mixed model with a random intercept per chain (OLS when chains do not vary).
+          Effort: items built on log submissions or library size, with condition differences at equal effort.
+        </p>
+      </section>
+    </div>
+  );
+}

@@ -1,0 +1,20 @@
+// The experimenter console's routes (lazy-loaded by App.tsx: participants never download it).
+import { AdminGate } from './auth';
+import { ExperimentsPage } from './ExperimentsPage';
+import { ExperimentPage } from './ExperimentPage';
+
+export function AdminHome() {
+  return (
+    <AdminGate>
+      <ExperimentsPage />
+    </AdminGate>
+  );
+}
+
+export function AdminExperiment() {
+  return (
+    <AdminGate>
+      <ExperimentPage />
+    </AdminGate>
+  );
+}
