@@ -70,6 +70,11 @@ class FieldHint extends Blockly.FieldTextInput {
     if (editing !== null) return editing;
     return this.getValue() ? null : HINT_PLACEHOLDER;
   }
+
+  protected override render_(): void {
+    super.render_();
+    this.textElement_?.classList.toggle('craft-placeholder', !this.getValue() && !this.isBeingEdited_);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

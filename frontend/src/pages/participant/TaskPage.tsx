@@ -516,6 +516,24 @@ export default function TaskPage() {
             freshGoals={freshGoals}
             changed={changed}
           />
+          <section className="panel-section tips" aria-labelledby="tips-title">
+            <h2 id="tips-title" className="panel-title">
+              Tips
+            </h2>
+            {mode === 'dp' ? (
+              <ul>
+                <li>Check the recipe book: recipes differ between participants.</li>
+                <li>Teach small programs (such as one that makes a plank), then call them in bigger ones.</li>
+                <li>A run that fails changes nothing: fix the marked step and run again.</li>
+              </ul>
+            ) : (
+              <ul>
+                <li>Check the recipe book: recipes differ between participants.</li>
+                <li>Say in the hint what the goal is made from, e.g. “brick from clay and clay”.</li>
+                <li>For a complex item, make some of its ingredients first.</li>
+              </ul>
+            )}
+          </section>
         </aside>
       </div>
 
@@ -721,7 +739,7 @@ function JobPanel({
             {v.hint && <span className="muted"> — “{v.hint}”</span>}
           </span>
           <span className="job-elapsed" data-testid="job-elapsed">
-            {elapsed.toFixed(1)} s
+            {elapsed < 0.05 && final ? '< 0.1 s' : `${elapsed.toFixed(1)} s`}
           </span>
           {v.cancel_requested && !final && <span className="muted small">cancelling…</span>}
         </div>
