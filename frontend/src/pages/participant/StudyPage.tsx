@@ -156,7 +156,7 @@ export function StudyPage() {
 export function InvalidLinkPage({ reason }: { reason?: string }) {
   return (
     <MessagePage title="This link is not valid" tone="error" testId="invalid-link">
-      <p>We could not open the study from this link{reason ? `: ${reason}` : '.'}</p>
+      <p>We could not open the study from this link{reason ? `: ${reason.replace(/\.$/, '')}.` : '.'}</p>
       <p>
         Please go back to Prolific and open the study again from there. If that does not help, contact the
         researchers through Prolific.
