@@ -46,7 +46,12 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
 
     @app.exception_handler(StudyError)
     async def study_error(_: Request, err: StudyError) -> JSONResponse:
-        return JSONResponse({"detail": err.message}, status_code=err.status)
+        body = (
+            {"detail": err.message}
+            if err.code is None
+            else {"detail": err.message, "code": err.code}
+        )
+        return JSONResponse(body, status_code=err.status)
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(_: Request, err: RequestValidationError) -> JSONResponse:

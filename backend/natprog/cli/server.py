@@ -109,5 +109,6 @@ def serve_command(
     if run_migrations:
         migrate(settings.database_url)
     if demo:
-        _demo_experiment(settings.public_base_url)
+        explicit = "NATPROG_PUBLIC_URL" in os.environ
+        _demo_experiment(settings.public_base_url if explicit else f"http://{host}:{port}")
     uvicorn.run(create_app(settings), host=host, port=port, log_level="info")

@@ -2,11 +2,14 @@
 
 
 class StudyError(Exception):
+    """`code`, when set, names the case for clients that must react to it (not just show it)."""
+
     status = 400
 
-    def __init__(self, message: str) -> None:
+    def __init__(self, message: str, code: str | None = None) -> None:
         super().__init__(message)
         self.message = message
+        self.code = code
 
 
 class NotFound(StudyError):

@@ -56,7 +56,7 @@ def submit(
     require_task(session)
     goal, hint = _check(session, goal, hint)
     if active_job(db, session) is not None:
-        raise Conflict("a search is already running: wait for it or cancel it first")
+        raise Conflict("a search is already running: wait for it or cancel it first", "job_running")
     config = config_for(db, session)
     ctx = context_for(session, config)
     library, _ = library_store.library_for(db, session)
@@ -124,6 +124,9 @@ def view(job: PlannerJob) -> dict[str, Any]:
         "goal": job.goal,
         "hint": job.hint,
         "elapsed": round((end - job.created_at).total_seconds(), 3),
+        "queued_seconds": None
+        if job.started_at is None
+        else round((job.started_at - job.created_at).total_seconds(), 3),
         "cancel_requested": job.cancel_requested,
     }
     if job.status in FINAL:

@@ -72,18 +72,18 @@ def seconds_left(session: StudySession) -> float | None:
 
 def require_active(session: StudySession) -> None:
     if session.status == "abandoned":
-        raise Conflict("this session expired after a long time without activity")
+        raise Conflict("this session expired after a long time without activity", "expired")
     if session.status == "completed":
-        raise Conflict("this session is finished")
+        raise Conflict("this session is finished", "finished")
 
 
 def require_task(session: StudySession) -> None:
     """Only a running task may change the state: not before it starts, not after time is up."""
     require_active(session)
     if session.phase != "task":
-        raise Conflict(f"the task is not running (phase: {session.phase})")
+        raise Conflict(f"the task is not running (phase: {session.phase})", "wrong_phase")
     if (seconds_left(session) or 0.0) <= 0.0:
-        raise Conflict("time is up: the task has ended, nothing more can be run")
+        raise Conflict("time is up: the task has ended, nothing more can be run", "time_up")
 
 
 def touch(session: StudySession) -> None:
@@ -140,12 +140,16 @@ def view(db: Session, session: StudySession) -> dict[str, Any]:
         "submissions": session.submissions,
         "questions": [q.model_dump() for q in config.questions],
         "bonus_per_goal": config.bonus_per_goal,
+        "solver_timeout": config.solver_timeout,
         "workspace": session.workspace,
         "workspace_rev": session.workspace_rev,
     }
     if session.phase == "done":
         data["completion_code"] = config.completion_code
         data["redirect_url"] = completion_url(config.completion_code)
+    elif session.status == "abandoned":
+        data["completion_code"] = config.no_place_code
+        data["redirect_url"] = completion_url(config.no_place_code)
     return data
 
 
@@ -196,7 +200,10 @@ def save_workspace(
     """Store the Blockly workspace; a save based on an older revision (another tab) is refused."""
     require_active(session)
     if base_rev != session.workspace_rev:
-        raise Conflict("the workspace was changed in another tab or window: reload to continue")
+        raise Conflict(
+            "the workspace was changed in another tab or window: reload to continue",
+            "workspace_conflict",
+        )
     touch(session)
     session.workspace = workspace
     session.workspace_rev += 1
@@ -208,6 +215,8 @@ def save_workspace(
 
 
 def heartbeat(db: Session, session: StudySession) -> None:
+    """Keep the lease; the route also tells the tab the workspace revision, so a tab learns
+    another saved before its own save is refused."""
     require_active(session)
     touch(session)
     db.commit()

@@ -74,7 +74,8 @@ def test_failing_a_slot_reopens_it_and_discards_the_sessions_additions(
     slot = grid["chains"][0]["slots"][0]
     assert slot["status"] == "leased"
     assert client.post(f"/api/admin/slots/{slot['id']}/fail", headers=ADMIN).status_code == 200
-    assert p.get("/api/session").json()["status"] == "abandoned"
+    gone = p.get("/api/session").json()
+    assert gone["status"] == "abandoned" and gone["redirect_url"].endswith(gone["completion_code"])
     newcomer = participant(exp, "next")
     state = newcomer.state()
     assert state["generation"] == 1 and state["library"] == []

@@ -207,6 +207,7 @@ def test_one_running_job_per_participant_and_cancel(
     assert first.status_code == 202
     second = p.post("/api/session/jobs", {"goal": "clock", "hint": "a clock"})
     assert second.status_code == 409 and "already running" in second.json()["detail"]
+    assert second.json()["code"] == "job_running"
     job_id = first.json()["id"]
     cancelled = p.post(f"/api/session/jobs/{job_id}/cancel").json()
     assert cancelled["cancel_requested"]
@@ -232,6 +233,7 @@ def test_nothing_runs_after_time_is_up(client, database_url, experiment, partici
     set_session(database_url, p.entry["session_id"], task_ends_at=utcnow() - timedelta(seconds=1))
     r = p.post("/api/session/dp/run", {"program": ["input wood"]})
     assert r.status_code == 409 and "time is up" in r.json()["detail"]
+    assert r.json()["code"] == "time_up"
     assert p.state()["seconds_left"] == 0
     assert p.post("/api/session/phase", {"phase": "questionnaire"}).status_code == 200
 
@@ -291,6 +293,8 @@ def test_the_workspace_survives_and_a_stale_tab_cannot_overwrite_it(
         headers=p.headers,
     )
     assert stale.status_code == 409 and "another tab" in stale.json()["detail"]
+    assert stale.json()["code"] == "workspace_conflict"
+    assert p.post("/api/session/heartbeat").json()["workspace_rev"] == 1
     assert p.state()["workspace"] == {"blocks": [1]}
 
 

@@ -165,4 +165,9 @@ def save_workspace(body: WorkspaceBody, session: ParticipantDep, db: DbDep) -> d
 @router.post("/api/session/heartbeat")
 def heartbeat(session: ParticipantDep, db: DbDep) -> dict[str, Any]:
     sessions.heartbeat(db, session)
-    return {"ok": True, "seconds_left": sessions.seconds_left(session), "phase": session.phase}
+    return {
+        "ok": True,
+        "seconds_left": sessions.seconds_left(session),
+        "phase": session.phase,
+        "workspace_rev": session.workspace_rev,
+    }
