@@ -38,18 +38,12 @@ from pathlib import Path
 from typing import Any
 
 from natprog.craftlite import (
-    CRAFT,
     EMPTY,
-    RAW,
-    RecipeBook,
     book,
-    curriculum,
     hint_for,
-    item_id,
-    parse_action,
 )
 from natprog.jobs import JobOutcome, LocalProcessRunner, PlanRequest
-from natprog.systems import Decomposition, NPLibrary, SubProblem
+from natprog.systems.examples import explosive_library, taught_library
 
 WORKERS = 2
 CANCEL_DELAY = (0.02, 0.5)
@@ -58,41 +52,7 @@ QUICK_BOOK = book(1, 0.5)
 LONG_BOOK = book(0, 0.0)
 
 
-def taught_library(bk: RecipeBook, goal: str) -> NPLibrary:
-    """The curriculum of `goal` as decompositions: the planner solves `goal` at once."""
-    library = NPLibrary()
-    for item in curriculum(bk, goal):
-        a, b = bk.recipe(item)
-        steps = [SubProblem(x, hint_for(bk, x)) for x in (a, b) if x not in RAW]
-        steps += [item_id(a), item_id(b), CRAFT]
-        library.add(Decomposition(item, hint_for(bk, item), tuple(steps)))
-    return library
-
-
-def explosive_library() -> NPLibrary:
-    """Simple items each makeable "with a spare" of any other (as in tests/test_cli.py): a
-    search for bread meets ever new end states and runs for minutes."""
-    items = ["wood_plank", "string", "sand", "fire", "wood_stick", "cloth", "paper", "iron"]
-
-    def base(item: str) -> list[int | SubProblem]:
-        steps: list[int | SubProblem] = []
-        for x in LONG_BOOK.recipe(item):
-            if x not in RAW:
-                steps.append(SubProblem(x, f"make {x}"))
-            steps.append(parse_action(f"input {x}"))
-        return [*steps, CRAFT]
-
-    library = NPLibrary()
-    for item in items:
-        library.add(Decomposition(item, f"make {item}", tuple(base(item))))
-        for spare in items:
-            if spare != item:
-                steps = (SubProblem(spare, f"make {spare}"), *base(item))
-                library.add(Decomposition(item, f"make {item} and a {spare}", steps))
-    return library
-
-
-QUICK_LIBRARY = taught_library(QUICK_BOOK, "bread").to_json()
+QUICK_LIBRARY = taught_library(QUICK_BOOK, ["bread"]).to_json()
 LONG_LIBRARY = explosive_library().to_json()
 
 

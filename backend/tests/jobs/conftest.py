@@ -16,36 +16,20 @@ from typing import Any
 import pytest
 
 from natprog.craftlite import (
-    CRAFT,
     EMPTY,
-    RAW,
     RecipeBook,
     book,
-    curriculum,
     hint_for,
-    item_id,
     parse_action,
     run,
 )
 from natprog.jobs import JobOutcome, LocalProcessRunner, PlanRequest
 from natprog.planning.search import solve
-from natprog.systems import Decomposition, DSLibrary, NPLibrary, SubProblem
-from tests.libraries import explosive_library
+from natprog.systems import DSLibrary
+from tests.libraries import explosive_library, taught_library
 
 TAUGHT_BOOK = book(1, 0.5)
 LONG_BOOK = book(0, 0.0)
-
-
-def teacher_library(bk: RecipeBook, goals: list[str]) -> NPLibrary:
-    """Each curriculum item's recipe as a decomposition, crafted inputs as sub-problems."""
-    library = NPLibrary()
-    for goal in goals:
-        for item in curriculum(bk, goal):
-            a, b = bk.recipe(item)
-            steps = [SubProblem(x, hint_for(bk, x)) for x in (a, b) if x not in RAW]
-            steps += [item_id(a), item_id(b), CRAFT]
-            library.add(Decomposition(item, hint_for(bk, item), tuple(steps)))
-    return library
 
 
 def ds_plank_library(bk: RecipeBook) -> DSLibrary:
@@ -57,7 +41,7 @@ def ds_plank_library(bk: RecipeBook) -> DSLibrary:
     return library
 
 
-TAUGHT = teacher_library(TAUGHT_BOOK, ["bread"]).to_json()
+TAUGHT = taught_library(TAUGHT_BOOK, ["bread"]).to_json()
 EXPLOSIVE = explosive_library().to_json()
 
 
