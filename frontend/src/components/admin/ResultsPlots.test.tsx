@@ -93,3 +93,16 @@ describe('ResultsTables', () => {
     expect(screen.queryByTestId('trends-table')).toBeNull();
   });
 });
+
+describe('effort axes', () => {
+  it('start at 0 and never show negative ticks for one session', async () => {
+    const { continuousScale } = await import('./ResultsPlots');
+    const { niceTicks } = await import('./stats');
+    const one = continuousScale([0]);
+    expect(one.domain[1]).toBe(1);
+    expect(niceTicks(one.domain[0], one.domain[1]).every((t) => t >= 0)).toBe(true);
+    const many = continuousScale([0, 2.3, 1.1]);
+    expect(many.domain[1]).toBeCloseTo(2.438);
+    expect(many(0)).toBeGreaterThan(PLOT.left); // a dot at 0 is off the axis line
+  });
+});

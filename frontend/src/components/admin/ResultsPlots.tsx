@@ -5,7 +5,7 @@
 // one faint dot per session (with a small, stable jitter) and faint per-chain regression lines.
 import { useId, type ReactNode } from 'react';
 import type { Condition, GenerationRow, ResultSession, Results, SummaryRow } from '../../api/admin';
-import { extent, groupBy, integerTicks, jitter, linearFit, linearScale, niceTicks, type Scale } from './stats';
+import { groupBy, integerTicks, jitter, linearFit, linearScale, niceTicks, type Scale } from './stats';
 
 export const CONDITION_COLOURS: Record<Condition, string> = { dp: '#7f7f7f', ds: '#1f77b4', np: '#d62728' };
 export const CONDITION_LABELS: Record<Condition, string> = { dp: 'DP', ds: 'DS', np: 'NP' };
@@ -38,9 +38,12 @@ export function generationScale(generations: number): Scale {
   return linearScale([0.5, Math.max(1, generations) + 0.5], xRange());
 }
 
+/** Effort axes (log submissions, library size: never negative) from 0, padded a little. */
 export function continuousScale(values: number[]): Scale {
-  const [lo, hi] = extent(values, 0.06);
-  return linearScale([Math.min(0, lo), hi], xRange());
+  const finite = values.filter(Number.isFinite);
+  const top = Math.max(0, ...finite);
+  const hi = top > 0 ? top * 1.06 : 1;
+  return linearScale([Math.min(-0.04 * hi, ...finite), hi], xRange());
 }
 
 interface PanelProps {
