@@ -31,5 +31,9 @@ if [ ! -f "$FRONTEND/dist/index.html" ] || [ -n "$(find "$FRONTEND/src" "$FRONTE
   (cd "$FRONTEND" && { [ -d node_modules ] || npm ci --no-audit --no-fund; } && npm run build)
 fi
 
+# A fresh database (and data folder) for this run, removed afterwards.
 rm -rf "$HERE/artifacts"
-exec npx playwright test "$@"
+export NATPROG_E2E_DIR
+NATPROG_E2E_DIR=$(mktemp -d "${TMPDIR:-/tmp}/natprog-e2e-XXXXXX")
+trap 'rm -rf "$NATPROG_E2E_DIR"' EXIT
+npx playwright test "$@"
