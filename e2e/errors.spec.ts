@@ -110,13 +110,11 @@ test('a forged token in storage is ignored: the participant gets their own sessi
   await shot(page, info, 'own-session');
 });
 
-// Known problem (reported to the participant app's owner): StudyPage trusts a stored token
-// without checking that its session belongs to the PID in the link (GET /api/session does not
-// say whose it is; calling /enter, which is idempotent, and comparing tokens would). Expected to
-// fail until that is fixed; the suite then flags it.
+// The app always enters with the link's PID (the server answers a PID with its own session),
+// so a token left in storage for someone else is never used.
 test("a participant whose storage holds another participant's token never sees that session", async ({ page, browser, admin }, info) => {
-  test.fail(true, "StudyPage shows the stored token's session whoever's link it is");
-  const exp = await createExperiment(admin, { name: 'e2e foreign', conditions: ['np'], generations: 3, r: 0, goals_per_generation: 8 });
+  // Two batches: a place for each of them.
+  const exp = await createExperiment(admin, { name: 'e2e foreign', conditions: ['np'], generations: 3, r: 0, goals_per_generation: 8 }, 2);
   // A takes part and gets to the task.
   const a = participant('owner');
   await enterToTask(page, studyLink(exp.id, a));
@@ -130,10 +128,11 @@ test("a participant whose storage holds another participant's token never sees t
   await pageB.evaluate(([e, pid, t]) => localStorage.setItem(`natprog.token.${e}.${pid}`, t), [exp.id, b.pid, tokenA]);
   await pageB.goto(studyLink(exp.id, b));
   // Whatever it shows, wait until it has settled on a page.
-  await expect(pageB.locator('[data-testid="consent-page"], [data-testid="task-page"], [data-testid="session-not-found"], [data-testid="invalid-link"]')).toBeVisible();
+  // B gets a session of their own (its consent page), never A's task page.
+  await expect(pageB.getByTestId('consent-page')).toBeVisible();
   await shot(pageB, info, 'visitor');
-  // Never A's task page; B either gets a session of their own or a clear page.
   await expect(pageB.getByTestId('task-page')).toHaveCount(0, { timeout: 2000 });
+  expect(await participantToken(pageB, exp.id, b.pid)).not.toBe(tokenA);
   const grid = (await (await admin.get(`/api/admin/experiments/${exp.id}/grid`)).json()) as { active: { prolific_pid: string }[] };
   expect(grid.active.map((x) => x.prolific_pid).sort()).toEqual([a.pid, b.pid].sort());
   await context.close();

@@ -94,12 +94,9 @@ test('a refresh during a search follows the same search', async ({ page, admin }
   await api.dispose();
 });
 
-// Known problem (reported to the participant app's owner): an edit made less than the save delay
-// (1 s) before a refresh is lost — the pagehide flush is a plain fetch, which the browser cancels
-// when the page unloads (a `keepalive` request, or saving on Run, would keep it). Marked as an
-// expected failure so that the suite stays green and flags the fix when it lands.
+// An edit made less than the save delay (1 s) before a refresh: the pagehide flush is sent
+// with `keepalive`, so it outlives the page.
 test('an edit made just before a refresh survives it', async ({ page, admin }) => {
-  test.fail(true, 'workspace edits within the 1 s save delay are lost on refresh (pagehide flush without keepalive)');
   const exp = await createExperiment(admin, { name: 'e2e quick refresh', conditions: ['np'], generations: 1, r: 0, goals_per_generation: 8 });
   const p = participant('quick-refresh');
   await enterToTask(page, studyLink(exp.id, p));

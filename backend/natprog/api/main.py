@@ -8,6 +8,7 @@ from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 
 from natprog.api.routes import admin, health, participant
@@ -62,6 +63,8 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
             {"detail": "; ".join(problems), "errors": err.errors()}, status_code=422
         )
 
+    # Compress responses: the Blockly bundle is ~1 MB raw, ~0.3 MB gzipped.
+    app.add_middleware(GZipMiddleware, minimum_size=1024)
     app.include_router(health.router)
     app.include_router(participant.router)
     app.include_router(admin.router)
@@ -78,7 +81,12 @@ def _mount_frontend(app: FastAPI) -> None:
             return JSONResponse({"detail": f"no API route /{path}"}, status_code=404)
         file = (FRONTEND / path).resolve()
         if path and FRONTEND in file.parents and file.is_file():
-            return FileResponse(file)
+            # Vite names built assets by their content hash: they can be cached for good.
+            immutable = path.startswith("assets/")
+            headers = (
+                {"Cache-Control": "public, max-age=31536000, immutable"} if immutable else None
+            )
+            return FileResponse(file, headers=headers)
         index = FRONTEND / "index.html"
         if index.is_file():
             return FileResponse(index)

@@ -99,3 +99,8 @@ def test_results_and_export_from_live_data(client, experiment, participant) -> N
     anon = client.get(f"/api/admin/experiments/{exp}/export?pseudonymise=true", headers=ADMIN)
     with zipfile.ZipFile(io.BytesIO(anon.content)) as z:
         assert all(b"exporter" not in z.read(name) for name in z.namelist())
+
+
+def test_responses_are_compressed(client) -> None:
+    r = client.get("/openapi.json", headers={"Accept-Encoding": "gzip"})
+    assert r.status_code == 200 and r.headers.get("content-encoding") == "gzip"

@@ -57,8 +57,13 @@ export function participantApi(token: string) {
     logEvent: (kind: UiEventKind, payload: Record<string, unknown> = {}) =>
       request<{ ok: boolean }>('POST', '/api/session/events', { token, body: { kind, payload }, keepalive: true }),
     /** PUT /api/session/workspace: 409 when another tab saved since `baseRev`. */
-    saveWorkspace: (workspace: Record<string, unknown>, baseRev: number) =>
-      request<WorkspaceSaved>('PUT', '/api/session/workspace', opts({ workspace, base_rev: baseRev })),
+    saveWorkspace: (workspace: Record<string, unknown>, baseRev: number, keepalive = false) =>
+      request<WorkspaceSaved>('PUT', '/api/session/workspace', {
+        token,
+        body: { workspace, base_rev: baseRev },
+        // A save started as the page unloads must outlive it, or the last edits are lost.
+        keepalive,
+      }),
     /** POST /api/session/heartbeat */
     heartbeat: () => request<HeartbeatResponse>('POST', '/api/session/heartbeat', opts()),
   };

@@ -1,13 +1,13 @@
 // /study/:experimentId?PROLIFIC_PID=…&STUDY_ID=…&SESSION_ID=… — entry from a Prolific link.
 import { useCallback, useEffect, useRef, useState } from 'react';
 import { useParams, useSearchParams } from 'react-router';
-import { enter, participantApi } from '../../api/participant';
+import { enter } from '../../api/participant';
 import { ApiError } from '../../api/http';
 import type { EnterBody } from '../../api/types';
 import { LoadingPage, MessagePage, Spinner } from '../../components/MessagePage';
 import { CompletionCode } from '../../components/CompletionCode';
 import { SessionApp } from './SessionApp';
-import { loadToken, messageOf, storeToken } from './session';
+import { messageOf, storeToken } from './session';
 
 const ID = /^[A-Za-z0-9_-]{1,64}$/;
 /** How long a participant waits for a place before being told there is none. */
@@ -69,7 +69,8 @@ export function StudyPage() {
     // eslint-disable-next-line react-hooks/exhaustive-deps
   }, [experimentId, idKey]);
 
-  // First: resume with a stored token if it still works, else enter.
+  // Always enter: the server answers the same PID with the same session (so a refresh
+  // resumes), and a token stored in this browser for someone else can never be shown.
   useEffect(() => {
     if (!ids) {
       setEntry({ kind: 'invalid', reason: 'the link is missing PROLIFIC_PID, STUDY_ID or SESSION_ID' });
@@ -79,30 +80,7 @@ export function StudyPage() {
       setEntry({ kind: 'invalid', reason: 'the study in the link is not valid' });
       return;
     }
-    let cancelled = false;
-    const stored = loadToken(experimentId, pid);
-    (async () => {
-      if (stored) {
-        try {
-          const view = await participantApi(stored).getSession();
-          if (!cancelled && view.status !== 'abandoned') {
-            setEntry({ kind: 'session', token: stored });
-            return;
-          }
-        } catch (err) {
-          if (!(err instanceof ApiError && err.status === 401)) {
-            // The server is unreachable: entering would fail too; say so.
-            if (!cancelled) setEntry({ kind: 'offline', message: messageOf(err) });
-            return;
-          }
-          storeToken(experimentId, pid, null);
-        }
-      }
-      if (!cancelled) await doEnter();
-    })();
-    return () => {
-      cancelled = true;
-    };
+    void doEnter();
     // eslint-disable-next-line react-hooks/exhaustive-deps
   }, [experimentId, idKey]);
 

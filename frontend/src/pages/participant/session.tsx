@@ -44,14 +44,6 @@ export function tokenKey(experimentId: string, pid: string): string {
   return `${TOKEN_PREFIX}.${experimentId}.${pid}`;
 }
 
-export function loadToken(experimentId: string, pid: string): string | null {
-  try {
-    return localStorage.getItem(tokenKey(experimentId, pid));
-  } catch {
-    return null;
-  }
-}
-
 export function storeToken(experimentId: string, pid: string, token: string | null): void {
   try {
     if (token) localStorage.setItem(tokenKey(experimentId, pid), token);

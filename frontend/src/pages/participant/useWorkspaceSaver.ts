@@ -30,7 +30,7 @@ export function useWorkspaceSaver({ api, initialRev, read, onConflict, delayMs =
   const opts = useRef({ api, read, onConflict, delayMs });
   opts.current = { api, read, onConflict, delayMs };
 
-  const flush = useCallback(async (): Promise<void> => {
+  const flush = useCallback(async (keepalive = false): Promise<void> => {
     clearTimeout(timer.current);
     if (!dirty.current || blocked.current || inFlight.current) return;
     const state = opts.current.read();
@@ -40,7 +40,11 @@ export function useWorkspaceSaver({ api, initialRev, read, onConflict, delayMs =
     let retryMs = opts.current.delayMs;
     setStatus('saving');
     try {
-      const saved = await opts.current.api.saveWorkspace(state as Record<string, unknown>, rev.current);
+      const saved = await opts.current.api.saveWorkspace(
+        state as Record<string, unknown>,
+        rev.current,
+        keepalive,
+      );
       rev.current = saved.workspace_rev;
       setStatus(dirty.current ? 'pending' : 'saved');
     } catch (err) {
@@ -84,9 +88,9 @@ export function useWorkspaceSaver({ api, initialRev, read, onConflict, delayMs =
   // Save what is left when the page is hidden or the component goes away.
   useEffect(() => {
     const onHidden = () => {
-      if (document.visibilityState === 'hidden') void flush();
+      if (document.visibilityState === 'hidden') void flush(true);
     };
-    const onPageHide = () => void flush();
+    const onPageHide = () => void flush(true);
     document.addEventListener('visibilitychange', onHidden);
     window.addEventListener('pagehide', onPageHide);
     return () => {
