@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench demo clean
+.PHONY: run test lint bench demo clean frontend test-backend test-frontend test-e2e
 
 $(STAMP): backend/pyproject.toml
 	python3 -m venv $(VENV)
@@ -15,17 +15,38 @@ $(STAMP): backend/pyproject.toml
 	$(PIP) install --quiet -e 'backend[test]'
 	touch $(STAMP)
 
+# The web app (participant app + experimenter console), served by the API server.
+FRONTEND_SRC := $(shell find frontend/src frontend/public frontend/scripts -type f -not -path '*/blockly-media/*' 2>/dev/null) frontend/index.html frontend/package.json frontend/vite.config.ts
+frontend/node_modules/.installed: frontend/package-lock.json
+	cd frontend && npm ci --no-audit --no-fund --loglevel=error
+	touch $@
+
+frontend/dist/index.html: frontend/node_modules/.installed $(FRONTEND_SRC)
+	cd frontend && npm run build --silent
+
+frontend: frontend/dist/index.html
+
 # The embedded default: SQLite under ./data, local planner workers, on 127.0.0.1:8000.
-run: $(STAMP)
+run: $(STAMP) frontend
 	$(VENV)/bin/natprog serve --migrate --demo --host 127.0.0.1 --port 8000
 
 demo: $(STAMP)
 	$(VENV)/bin/natprog demo
 
-test: $(STAMP)
+test: test-backend test-frontend test-e2e
+
+test-backend: $(STAMP)
 	$(VENV)/bin/ruff check backend bench
 	$(VENV)/bin/ruff format --check backend bench
 	cd backend && ../$(PY) -m pytest
+
+test-frontend: frontend/node_modules/.installed
+	cd frontend && npm run typecheck --silent && npm test --silent
+
+# End-to-end: the real server on SQLite, driven by Playwright in the system Chromium.
+test-e2e: $(STAMP) frontend
+	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium >/dev/null)
+	bash e2e/run.sh
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check backend bench

@@ -68,15 +68,19 @@ describe('entry from a Prolific link', () => {
     expect(calls.find((c) => c.key === 'POST /api/session/phase')!.body).toEqual({ phase: 'instructions', agree: true });
   });
 
-  it('resumes with a stored token without entering again', async () => {
-    localStorage.setItem(tokenKey('exp1', 'pid1'), 'old');
+  it('enters with the link\'s PID even when a token is stored, and uses the token it gets', async () => {
+    localStorage.setItem(tokenKey('exp1', 'pid1'), 'someone-elses');
     const { calls } = fakeFetch({
+      'POST /api/experiments/exp1/enter': () => ({
+        json: { status: 'session', message: '', token: 'mine', session_id: 1, resumed: true },
+      }),
       'GET /api/session': () => ({ json: sessionView({ phase: 'questionnaire' }) }),
       'POST /api/session/events': () => ({ json: { ok: true } }),
     });
     renderAt(LINK);
     expect(await screen.findByTestId('questionnaire-page')).toBeInTheDocument();
-    expect(calls.some((c) => c.key.endsWith('/enter'))).toBe(false);
+    expect(calls.some((c) => c.key.endsWith('/enter'))).toBe(true);
+    expect(localStorage.getItem(tokenKey('exp1', 'pid1'))).toBe('mine');
   });
 
   it('waits and retries when all places are taken', async () => {

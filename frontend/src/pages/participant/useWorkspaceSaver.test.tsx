@@ -25,14 +25,25 @@ describe('saving the workspace', () => {
       vi.advanceTimersByTime(1);
     });
     expect(saveWorkspace).toHaveBeenCalledTimes(1);
-    expect(saveWorkspace).toHaveBeenCalledWith(state, 4);
+    expect(saveWorkspace).toHaveBeenCalledWith(state, 4, false);
     expect(result.current.status).toBe('saved');
     expect(result.current.rev()).toBe(5);
     act(() => result.current.markDirty());
     await act(async () => {
       vi.advanceTimersByTime(1000);
     });
-    expect(saveWorkspace).toHaveBeenLastCalledWith(state, 5);
+    expect(saveWorkspace).toHaveBeenLastCalledWith(state, 5, false);
+  });
+
+  it('saves at once, with keepalive, when the page goes away', async () => {
+    const saveWorkspace = vi.fn(async (_ws: Record<string, unknown>, base: number) => ({ workspace_rev: base + 1 }));
+    const state = { blocks: { languageVersion: 0, blocks: [] } };
+    const { result } = renderHook(() => useWorkspaceSaver({ api: { saveWorkspace }, initialRev: 0, read: () => state, onConflict: vi.fn() }));
+    act(() => result.current.markDirty());
+    await act(async () => {
+      window.dispatchEvent(new Event('pagehide'));
+    });
+    expect(saveWorkspace).toHaveBeenCalledWith(state, 0, true);
   });
 
   it('stops saving on a 409 (another tab) until reset', async () => {
