@@ -48,7 +48,13 @@ def _bearer(authorization: str | None) -> str | None:
 def get_participant(
     db: DbDep, authorization: Annotated[str | None, Header()] = None
 ) -> StudySession:
-    return sessions.by_token(db, _bearer(authorization))
+    """The caller's session. The lookup's transaction is ended at once: FastAPI runs this
+    dependency and the endpoint in two threadpool calls, and a connection (on SQLite, the
+    write lock) held between them lets a burst of requests take every thread and every
+    connection and wait on each other for good."""
+    session = sessions.by_token(db, _bearer(authorization))
+    db.commit()
+    return session
 
 
 ParticipantDep = Annotated[StudySession, Depends(get_participant)]
@@ -57,7 +63,9 @@ ParticipantDep = Annotated[StudySession, Depends(get_participant)]
 def get_reading_participant(
     db: ReadDbDep, authorization: Annotated[str | None, Header()] = None
 ) -> StudySession:
-    return sessions.by_token(db, _bearer(authorization))
+    session = sessions.by_token(db, _bearer(authorization))
+    db.commit()  # as in get_participant: hold no connection between threadpool calls
+    return session
 
 
 ReadParticipantDep = Annotated[StudySession, Depends(get_reading_participant)]

@@ -324,3 +324,31 @@ def test_a_crashed_worker_fails_its_job_and_the_server_stays_healthy(
     assert client.get("/api/health").json()["status"] == "ok"
     again = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks"})
     assert again.status_code == 202 and p.wait_job(again.json()["id"])["status"] == "solved"
+
+
+def test_a_burst_of_requests_does_not_exhaust_threads_and_connections(
+    client, experiment, participant
+) -> None:
+    """Regression: the token lookup held its connection (and SQLite's write lock) until the
+    endpoint ran in a second threadpool call; ~45 concurrent requests then waited on each
+    other until the 30 s timeouts. All 60 must be answered, and quickly."""
+    import threading
+
+    exp = experiment(batches=20, conditions=["dp", "ds", "np"])
+    people = [participant(exp, f"burst{i}") for i in range(60)]
+    assert all(p.token for p in people)
+    codes: list[int] = []
+    barrier = threading.Barrier(len(people))
+
+    def beat(p) -> None:
+        barrier.wait()
+        codes.append(p.post("/api/session/heartbeat").status_code)
+
+    threads = [threading.Thread(target=beat, args=(p,)) for p in people]
+    t0 = time.monotonic()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=60)
+    assert codes == [200] * 60
+    assert time.monotonic() - t0 < 20

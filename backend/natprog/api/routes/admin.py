@@ -10,7 +10,7 @@ from sqlalchemy import select
 from natprog.api.deps import DbDep, ReadDbDep, ServicesDep, require_admin
 from natprog.api.schemas import LaunchBody, StatusBody
 from natprog.db.models import Event, Experiment, StudySession
-from natprog.study import experiments, results, slots
+from natprog.study import experiments, slots
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import NotFound
 from natprog.study.prolific import participant_url
@@ -64,8 +64,12 @@ def grid(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
 
 @router.get("/experiments/{experiment_id}/results")
 def get_results(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
+    # Imported here: the analysis stack (pandas, statsmodels, matplotlib) is ~170 MB that
+    # the API process should only pay for when someone looks at results.
+    from natprog.study.results import results
+
     experiments.get(db, experiment_id)
-    return results.results(db, experiment_id)
+    return results(db, experiment_id)
 
 
 @router.post("/slots/{slot_id}/fail")
