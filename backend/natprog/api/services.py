@@ -35,6 +35,12 @@ class Services:
             else self.engine
         )
         self.read_sessions: sessionmaker = session_factory(self.read_engine)
+        # SQLite has one writer at a time: entries queue on this lock in the process instead of
+        # in SQLite's busy handler, which polls with sleeps and, under a burst, holds a pool
+        # connection per waiting request. Postgres serialises entries on a row lock instead.
+        self.entry_lock: threading.Lock | None = (
+            threading.Lock() if self.engine.dialect.name == "sqlite" else None
+        )
         self.admin_token = settings.resolved_admin_token()
         self.runner: JobRunner = runner or LocalProcessRunner(workers=settings.workers)
         self._stop = threading.Event()

@@ -53,8 +53,13 @@ def public_info(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
 
 
 @router.post("/api/experiments/{experiment_id}/enter")
-def enter(experiment_id: str, body: EnterBody, db: DbDep) -> dict[str, Any]:
-    entry = assignment.enter(db, experiment_id, body.prolific_pid, body.study_id, body.session_id)
+def enter(experiment_id: str, body: EnterBody, db: DbDep, services: ServicesDep) -> dict[str, Any]:
+    args = (db, experiment_id, body.prolific_pid, body.study_id, body.session_id)
+    if services.entry_lock is None:
+        entry = assignment.enter(*args)
+    else:
+        with services.entry_lock:
+            entry = assignment.enter(*args)
     data: dict[str, Any] = {"status": entry.kind, "message": entry.message}
     if entry.kind == "session":
         data.update(token=entry.token, session_id=entry.session_id, resumed=entry.resumed)
