@@ -16,7 +16,6 @@ distance proposer (similarity map computed by the caller and passed in).
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections import Counter
 from collections.abc import Mapping
@@ -25,6 +24,7 @@ from dataclasses import asdict, dataclass
 from common import (
     SYSTEMS,
     Report,
+    bench_args,
     learn_curricula,
     load_embedder,
     ms,
@@ -55,17 +55,12 @@ class Answer:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="4 query books only (smoke test)")
-    parser.add_argument("--no-embeddings", action="store_true", help="naive proposer only")
-    args = parser.parse_args()
+    args = bench_args(__doc__, "4 query books only (smoke test)")
     t_start = time.perf_counter()
     seeds = QUERY_SEEDS[:4] if args.quick else QUERY_SEEDS
 
     report = Report("adaptation", "3. Adaptation to new books: NP vs DS", __doc__ or "")
-    embedder, embedder_note = (None, "disabled (--no-embeddings)")
-    if not args.no_embeddings:
-        embedder, embedder_note = load_embedder()
+    embedder, embedder_note = load_embedder(args.no_embeddings)
     proposers = ["naive"] + (["distance"] if embedder is not None else [])
     report.note(f"Proposers: {', '.join(proposers)}. Embeddings: {embedder_note}.")
 

@@ -11,6 +11,7 @@ imported inside the functions that use it, and numpy not at all.
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import math
@@ -179,11 +180,23 @@ def teacher_library(system: str, min_entries: int, r: float = 0.5) -> tuple[Libr
     return library, seeds
 
 
-def load_embedder() -> tuple[Any, str]:
-    """natprog.embeddings' process-wide embedder with its model loaded, or None and why not.
+def bench_args(doc: str | None, quick_help: str) -> argparse.Namespace:
+    """The options every planner benchmark takes: --quick (a smoke test) and --no-embeddings."""
+    parser = argparse.ArgumentParser(description=(doc or "").splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    parser.add_argument("--no-embeddings", action="store_true", help="naive proposer only")
+    return parser.parse_args()
+
+
+def load_embedder(disabled: bool = False) -> tuple[Any, str]:
+    """natprog.embeddings' process-wide embedder with its model loaded, or None and why not;
+    the note says how long the load took (never part of a timed figure).
 
     Imported here, not at module level: it brings numpy and, once loaded, torch.
     """
+    if disabled:
+        return None, "disabled (--no-embeddings)"
+    t0 = time.perf_counter()
     try:
         from natprog.embeddings import default_embedder
     except ImportError as err:
@@ -193,7 +206,11 @@ def load_embedder() -> tuple[Any, str]:
         embedder.model  # noqa: B018 - loads the model now, outside the timed region
     except Exception as err:  # the model package may be missing or broken on this machine
         return None, f"the embedding model could not be loaded ({err})"
-    return embedder, "natprog.embeddings (all-MiniLM-L6-v2)"
+    seconds = time.perf_counter() - t0
+    return (
+        embedder,
+        f"natprog.embeddings (all-MiniLM-L6-v2), model loaded in {seconds:.1f} s (not counted)",
+    )
 
 
 # -- timing -------------------------------------------------------------------------------

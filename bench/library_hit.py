@@ -21,12 +21,20 @@ model load itself (seconds, once per process) is not part of either figure.
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
-from common import Report, learn_curricula, load_embedder, ms, percentile, progress, summary
+from common import (
+    Report,
+    bench_args,
+    learn_curricula,
+    load_embedder,
+    ms,
+    percentile,
+    progress,
+    summary,
+)
 from natprog.craftlite import EMPTY, LEAF_ITEMS, RecipeBook, book, curriculum, hint_for
 from natprog.planning.search import solve
 from natprog.systems import NPLibrary
@@ -99,20 +107,12 @@ def ask(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="two books only (a smoke test)")
-    parser.add_argument("--no-embeddings", action="store_true", help="naive proposer only")
-    args = parser.parse_args()
+    args = bench_args(__doc__, "two books only (a smoke test)")
     t_start = time.perf_counter()
     books = BOOKS[:2] if args.quick else BOOKS
 
     report = Report("library_hit", "2. Library hits: solve() latency", __doc__ or "")
-    embedder, embedder_note = (None, "disabled (--no-embeddings)")
-    if not args.no_embeddings:
-        t0 = time.perf_counter()
-        embedder, embedder_note = load_embedder()
-        if embedder is not None:
-            embedder_note += f", model loaded in {time.perf_counter() - t0:.1f} s (not counted)"
+    embedder, embedder_note = load_embedder(args.no_embeddings)
     proposers = ["naive"] + (["distance"] if embedder is not None else [])
     report.note(f"Proposers: {', '.join(proposers)}. Embeddings: {embedder_note}.")
 

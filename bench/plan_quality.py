@@ -16,7 +16,6 @@ the library's decompositions fit only in part. DS runs the same curricula for co
 
 from __future__ import annotations
 
-import argparse
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
@@ -24,6 +23,7 @@ from dataclasses import asdict, dataclass
 from common import (
     Learnt,
     Report,
+    bench_args,
     curriculum_steps,
     fmt,
     learn_curricula,
@@ -64,16 +64,11 @@ class Scored:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="two books only (a smoke test)")
-    parser.add_argument("--no-embeddings", action="store_true", help="naive proposer only")
-    args = parser.parse_args()
+    args = bench_args(__doc__, "two books only (a smoke test)")
     t_start = time.perf_counter()
     books = BOOKS[:2] if args.quick else BOOKS
     report = Report("plan_quality", "5. Plan quality: plan length / minimum", __doc__ or "")
-    embedder, embedder_note = (None, "disabled (--no-embeddings)")
-    if not args.no_embeddings:
-        embedder, embedder_note = load_embedder()
+    embedder, embedder_note = load_embedder(args.no_embeddings)
     proposers = ["naive"] + (["distance"] if embedder is not None else [])
     report.note(
         f"Proposers for the full-library queries: {', '.join(proposers)}. "

@@ -17,6 +17,47 @@ function Coef({ row }: { row: CoefRow }) {
   );
 }
 
+/** One regression's coefficients, a row each: what they are about, the term, the estimate. */
+function CoefTable<R extends CoefRow & { condition?: string; effort?: string }>(props: {
+  testId: string;
+  error?: string | null;
+  rows: R[];
+  first: string;
+  label: (row: R) => string;
+}) {
+  const { testId, error, rows, first, label } = props;
+  return (
+    <>
+      {error && <p className="muted small">{error}</p>}
+      {rows.length > 0 && (
+        <table className="admin-table compact" data-testid={testId}>
+          <thead>
+            <tr>
+              <th>{first}</th>
+              <th>term</th>
+              <th className="num">estimate</th>
+              <th className="num">95 % CI</th>
+              <th className="num">p</th>
+              <th>model</th>
+            </tr>
+          </thead>
+          <tbody>
+            {rows.map((r, i) => (
+              <tr key={i}>
+                <td>{label(r)}</td>
+                <td>
+                  <code>{r.term}</code>
+                </td>
+                <Coef row={r} />
+              </tr>
+            ))}
+          </tbody>
+        </table>
+      )}
+    </>
+  );
+}
+
 const EFFORT_LABEL: Record<string, string> = { log_submissions: 'log submissions', library_size: 'library size' };
 
 export function ResultsTables({ results }: { results: Results }) {
@@ -49,61 +90,23 @@ export function ResultsTables({ results }: { results: Results }) {
       </section>
       <section>
         <h3>Trends across generations</h3>
-        {results.trends_error && <p className="muted small">{results.trends_error}</p>}
-        {results.trends.length > 0 && (
-          <table className="admin-table compact" data-testid="trends-table">
-            <thead>
-              <tr>
-                <th>condition</th>
-                <th>term</th>
-                <th className="num">estimate</th>
-                <th className="num">95 % CI</th>
-                <th className="num">p</th>
-                <th>model</th>
-              </tr>
-            </thead>
-            <tbody>
-              {results.trends.map((r, i) => (
-                <tr key={i}>
-                  <td>{CONDITION_LABELS[r.condition] ?? r.condition}</td>
-                  <td>
-                    <code>{r.term}</code>
-                  </td>
-                  <Coef row={r} />
-                </tr>
-              ))}
-            </tbody>
-          </table>
-        )}
+        <CoefTable
+          testId="trends-table"
+          error={results.trends_error}
+          rows={results.trends}
+          first="condition"
+          label={(r) => CONDITION_LABELS[r.condition ?? ''] ?? r.condition ?? ''}
+        />
       </section>
       <section>
         <h3>Effort</h3>
-        {results.effort_error && <p className="muted small">{results.effort_error}</p>}
-        {results.effort.length > 0 && (
-          <table className="admin-table compact" data-testid="effort-table">
-            <thead>
-              <tr>
-                <th>effort</th>
-                <th>term</th>
-                <th className="num">estimate</th>
-                <th className="num">95 % CI</th>
-                <th className="num">p</th>
-                <th>model</th>
-              </tr>
-            </thead>
-            <tbody>
-              {results.effort.map((r, i) => (
-                <tr key={i}>
-                  <td>{EFFORT_LABEL[r.effort] ?? r.effort}</td>
-                  <td>
-                    <code>{r.term}</code>
-                  </td>
-                  <Coef row={r} />
-                </tr>
-              ))}
-            </tbody>
-          </table>
-        )}
+        <CoefTable
+          testId="effort-table"
+          error={results.effort_error}
+          rows={results.effort}
+          first="effort"
+          label={(r) => EFFORT_LABEL[r.effort ?? ''] ?? r.effort ?? ''}
+        />
         <p className="muted small">
           Slopes: items built per generation, a mixed model with a random intercept per chain (OLS when chains do not vary).
           Effort: items built on log submissions or library size, with condition differences at equal effort.
