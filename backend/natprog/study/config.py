@@ -31,6 +31,88 @@ DEFAULT_QUESTIONS = [
 ]
 
 
+class ComprehensionQuestion(BaseModel):
+    """A multiple-choice check after the tutorial; `answer` is the index of the right option."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    id: str = Field(pattern=r"^[a-z0-9_]{1,40}$")
+    text: str = Field(min_length=1, max_length=500)
+    options: list[str] = Field(min_length=2, max_length=8)
+    answer: int = Field(ge=0)
+
+    @model_validator(mode="after")
+    def _answer_is_an_option(self) -> ComprehensionQuestion:
+        if self.answer >= len(self.options):
+            raise ValueError(f"answer {self.answer} is not one of the {len(self.options)} options")
+        if any(not o.strip() or len(o) > 200 for o in self.options):
+            raise ValueError("each option is 1–200 characters")
+        return self
+
+
+DEFAULT_COMPREHENSION = [
+    ComprehensionQuestion(
+        id="bonus",
+        text="How do you earn a bonus in this study?",
+        options=[
+            "By building goal items before the time runs out",
+            "By finishing as fast as possible",
+            "By writing long answers in the questionnaire",
+        ],
+        answer=0,
+    ),
+    ComprehensionQuestion(
+        id="craft",
+        text="What does crafting need?",
+        options=[
+            "Two items in the input slots that the recipe book combines",
+            "Any single item from the inventory",
+            "Nothing: items appear by themselves",
+        ],
+        answer=0,
+    ),
+]
+
+# The consent form as the app showed it before it became configurable. Placeholders the
+# server fills in: {minutes}, {goals}, {bonus}, {max_bonus}, {currency}.
+DEFAULT_CONSENT_TEXT = """\
+This is a research study about how people teach computers. You will play **CraftLite**, a
+crafting game, by instructing a computer program with visual blocks.
+
+## What you will do
+
+- Read short instructions and try the blocks (about 3 minutes).
+- Build as many of {goals} goal items as you can in **{minutes}**.
+- Answer a few short questions (about 2 minutes).
+
+## Payment
+
+You are paid the amount shown on Prolific, plus a bonus of **{bonus}** for every goal item you
+build (up to {max_bonus}).
+
+## Your data
+
+We record what you do in this app (the blocks you use, what you run, what you open, and your
+answers) with your Prolific ID, to pay you and for research. The data are analysed and
+published without your Prolific ID. What the program learns from you may be shown to later
+participants, without any link to you.
+
+## Taking part is voluntary
+
+You can stop at any time by closing this window and returning the study on Prolific, without
+giving a reason. If you have questions, contact the researchers through Prolific.
+"""
+
+CODE = r"^[A-Za-z0-9]{4,32}$"
+CODE_FIELDS = (
+    "completion_code",
+    "no_place_code",
+    "declined_code",
+    "timed_out_code",
+    "screened_out_code",
+)
+
+
 def _code() -> str:
     return secrets.token_hex(4).upper()
 
@@ -52,9 +134,28 @@ class ExperimentConfig(BaseModel):
     proposer: Literal["distance", "naive"] = "distance"
     max_len: int = Field(default=5, ge=1, le=8)
     grace_minutes: float = Field(default=5.0, ge=0, le=120)
-    completion_code: str = Field(default_factory=_code, pattern=r"^[A-Za-z0-9]{4,32}$")
-    no_place_code: str = Field(default_factory=_code, pattern=r"^[A-Za-z0-9]{4,32}$")
+    completion_code: str = Field(default_factory=_code, pattern=CODE)
+    no_place_code: str = Field(default_factory=_code, pattern=CODE)
+    # Codes of their own for a participant who declines consent, runs past a deadline, or
+    # fails the comprehension check (each gets its own action on Prolific).
+    declined_code: str = Field(default_factory=_code, pattern=CODE)
+    timed_out_code: str = Field(default_factory=_code, pattern=CODE)
+    screened_out_code: str = Field(default_factory=_code, pattern=CODE)
+    # Phase deadlines (DESIGN.md §6): heartbeats never extend a session past them.
+    consent_minutes: float = Field(default=10.0, gt=0, le=120)  # consent + instructions
+    questionnaire_minutes: float = Field(default=10.0, gt=0, le=120)
+    max_minutes: float = Field(default=60.0, gt=0, le=24 * 60)  # Prolific's maximum time
     questions: list[Question] = Field(default_factory=lambda: list(DEFAULT_QUESTIONS))
+    # The participant-facing text (Markdown, rendered sanitised by the app).
+    consent_text: str = Field(default=DEFAULT_CONSENT_TEXT, min_length=1, max_length=20_000)
+    ethics_reference: str = Field(default="", max_length=500)
+    contact: str = Field(default="", max_length=500)
+    data_retention: str = Field(default="", max_length=2000)
+    instructions_text: str = Field(default="", max_length=20_000)  # shown before the tutorial
+    comprehension: list[ComprehensionQuestion] = Field(
+        default_factory=lambda: list(DEFAULT_COMPREHENSION), max_length=20
+    )
+    comprehension_attempts: int = Field(default=2, ge=1, le=10)
 
     @field_validator("conditions")
     @classmethod
@@ -64,14 +165,28 @@ class ExperimentConfig(BaseModel):
         return value
 
     @model_validator(mode="after")
-    def _codes_differ(self) -> ExperimentConfig:
-        if self.completion_code == self.no_place_code:
-            raise ValueError("completion_code and no_place_code must differ")
+    def _consistent(self) -> ExperimentConfig:
+        seen: dict[str, str] = {}
+        for field in CODE_FIELDS:
+            code = getattr(self, field)
+            if code in seen:
+                raise ValueError(f"{seen[code]} and {field} must differ")
+            seen[code] = field
+        if self.max_minutes < self.session_minutes:
+            raise ValueError("max_minutes (Prolific's maximum time) is shorter than the session")
+        ids = [q.id for q in self.comprehension]
+        if len(set(ids)) != len(ids):
+            raise ValueError("each comprehension question needs its own id")
         return self
 
     @property
     def session_seconds(self) -> float:
         return self.session_minutes * 60.0
+
+    @property
+    def task_deadline_seconds(self) -> float:
+        """From the task's start: the session's length plus the grace."""
+        return (self.session_minutes + self.grace_minutes) * 60.0
 
     @property
     def lease_seconds(self) -> float:
