@@ -155,6 +155,15 @@ class StudySession(Base):
     task_started_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     task_ends_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    # When the current phase began: the phase deadlines count from it (study/deadlines.py).
+    phase_started_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    # Why an abandoned session ended (declined, timed_out, screened_out, lease, experimenter,
+    # rejected, prolific): picks the completion code the participant is shown.
+    end_reason: Mapped[str | None] = mapped_column(String(32), nullable=True)
+    comprehension_attempts: Mapped[int] = mapped_column(Integer, default=0)
+    comprehension_passed: Mapped[bool] = mapped_column(Boolean, default=False)
+    # An experimenter's preview: takes no slot, commits nothing, left out of exports/results.
+    pilot: Mapped[bool] = mapped_column(Boolean, default=False, index=True)
 
 
 class Event(Base):

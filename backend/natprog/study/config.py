@@ -152,9 +152,8 @@ class ExperimentConfig(BaseModel):
     contact: str = Field(default="", max_length=500)
     data_retention: str = Field(default="", max_length=2000)
     instructions_text: str = Field(default="", max_length=20_000)  # shown before the tutorial
-    comprehension: list[ComprehensionQuestion] = Field(
-        default_factory=lambda: list(DEFAULT_COMPREHENSION), max_length=20
-    )
+    # Off by default (the app as before); DEFAULT_COMPREHENSION is the console's example.
+    comprehension: list[ComprehensionQuestion] = Field(default_factory=list, max_length=20)
     comprehension_attempts: int = Field(default=2, ge=1, le=10)
 
     @field_validator("conditions")

@@ -1,0 +1,115 @@
+"""Pilot sessions: the experimenter's preview of the whole participant flow.
+
+A pilot session reads a real chain's slot (its seed, its generation and the chain's library
+as it stands) but does not lease it, so a live study is never blocked by a preview; what it
+teaches is staged for itself only and discarded when it ends, and it is flagged so that
+exports and results leave it out unless asked for.
+"""
+
+from __future__ import annotations
+
+import secrets
+from dataclasses import dataclass
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from natprog.craftlite import EMPTY
+from natprog.db.models import (
+    Chain,
+    Experiment,
+    LibraryEntry,
+    Participant,
+    Slot,
+    StudySession,
+    utcnow,
+)
+from natprog.study import events
+from natprog.study.errors import Conflict, Invalid
+
+PILOT_PREFIX = "PILOT-"
+
+
+@dataclass(frozen=True)
+class Pilot:
+    session: StudySession
+    slot: Slot
+
+
+def _slot_for(db: Session, experiment: Experiment, condition: str | None) -> Slot:
+    """The least advanced chain's next generation (of `condition` if given), leased or not."""
+    query = (
+        select(Slot)
+        .join(Chain, Chain.id == Slot.chain_id)
+        .where(Slot.experiment_id == experiment.id, Slot.status != "completed")
+        .order_by(Slot.generation, Slot.chain_id)
+    )
+    if condition is not None:
+        query = query.where(Chain.condition == condition)
+    slot = db.scalars(query).first()
+    if slot is None:
+        has_chains = db.scalar(
+            select(func.count(Chain.id)).where(Chain.experiment_id == experiment.id)
+        )
+        if not has_chains:
+            raise Conflict("add a batch first (it can stay a draft): a pilot plays a chain's slot")
+        which = f"{condition.upper()} chain" if condition else "chain"
+        raise Conflict(f"every {which} of this experiment is complete: nothing left to preview")
+    return slot
+
+
+def start(db: Session, experiment: Experiment, condition: str | None) -> Pilot:
+    """A new pilot session; works on a draft as on a live experiment."""
+    if experiment.status == "finished":
+        raise Conflict("the experiment is finished: no pilot sessions")
+    if condition is not None and condition not in ("dp", "ds", "np"):
+        raise Invalid(f"unknown condition {condition!r} (dp, ds or np)")
+    slot = _slot_for(db, experiment, condition)
+    chain = db.get(Chain, slot.chain_id)
+    assert chain is not None
+    now = utcnow()
+    tag = secrets.token_hex(6)
+    participant = Participant(
+        experiment_id=experiment.id,
+        prolific_pid=f"{PILOT_PREFIX}{tag}",
+        study_id="PILOT",
+        prolific_session_id=f"{PILOT_PREFIX}{tag}",
+        created_at=now,
+    )
+    db.add(participant)
+    db.flush()
+    library_size = db.scalar(
+        select(func.count(LibraryEntry.id)).where(
+            LibraryEntry.chain_id == chain.id, LibraryEntry.status == "committed"
+        )
+    )
+    session = StudySession(
+        token=secrets.token_urlsafe(32),
+        experiment_id=experiment.id,
+        participant_id=participant.id,
+        slot_id=slot.id,
+        chain_id=chain.id,
+        generation=slot.generation,
+        condition=chain.condition,
+        seed=slot.seed,
+        status="active",
+        phase="consent",
+        state=EMPTY.to_json(),
+        built=[],
+        submissions=0,
+        library_size_start=library_size or 0,
+        created_at=now,
+        last_seen_at=now,
+        pilot=True,
+    )
+    db.add(session)
+    db.flush()
+    events.log(
+        db,
+        experiment.id,
+        "pilot_started",
+        {"slot_id": slot.id, "chain_id": chain.id, "generation": slot.generation},
+        session,
+    )
+    db.commit()
+    return Pilot(session, slot)
