@@ -8,6 +8,16 @@ from fastapi import APIRouter, Depends, Query, Response
 from sqlalchemy import select
 
 from natprog.api.deps import DbDep, ReadDbDep, ServicesDep, require_admin
+from natprog.api.responses.admin import (
+    ExperimentInfo,
+    ExperimentView,
+    Grid,
+    Launched,
+    Results,
+    SessionEvents,
+    SlotView,
+)
+from natprog.api.responses.common import ADMIN_AUTH, errors, file_response
 from natprog.api.schemas import LaunchBody, StatusBody
 from natprog.db.models import Event, Experiment, StudySession
 from natprog.study import experiments, slots
@@ -15,7 +25,11 @@ from natprog.study.config import ExperimentConfig
 from natprog.study.errors import NotFound
 from natprog.study.prolific import participant_url
 
-router = APIRouter(prefix="/api/admin", tags=["admin"], dependencies=[Depends(require_admin)])
+router = APIRouter(
+    prefix="/api/admin",
+    tags=["admin"],
+    dependencies=[Depends(require_admin), *ADMIN_AUTH],
+)
 
 
 def _links(services: ServicesDep, experiment_id: str) -> dict[str, str]:
@@ -26,43 +40,61 @@ def _links(services: ServicesDep, experiment_id: str) -> dict[str, str]:
     }
 
 
-@router.post("/experiments", status_code=201)
+@router.post(
+    "/experiments", status_code=201, response_model=ExperimentView, responses=errors(401, 422)
+)
 def create_experiment(config: ExperimentConfig, db: DbDep, services: ServicesDep) -> dict[str, Any]:
     experiment = experiments.create(db, config)
     return {**experiments.summary(experiment), **_links(services, experiment.id)}
 
 
-@router.get("/experiments")
+@router.get("/experiments", response_model=list[ExperimentView], responses=errors(401, 422))
 def list_experiments(db: ReadDbDep, services: ServicesDep) -> list[dict[str, Any]]:
     rows = db.scalars(select(Experiment).order_by(Experiment.created_at.desc())).all()
     return [{**experiments.summary(e), **_links(services, e.id)} for e in rows]
 
 
-@router.get("/experiments/{experiment_id}")
+@router.get(
+    "/experiments/{experiment_id}", response_model=ExperimentView, responses=errors(401, 404, 422)
+)
 def get_experiment(experiment_id: str, db: ReadDbDep, services: ServicesDep) -> dict[str, Any]:
     experiment = experiments.get(db, experiment_id)
     return {**experiments.summary(experiment), **_links(services, experiment.id)}
 
 
-@router.post("/experiments/{experiment_id}/launch")
+@router.post(
+    "/experiments/{experiment_id}/launch",
+    response_model=Launched,
+    responses=errors(401, 404, 409, 422),
+)
 def launch(experiment_id: str, body: LaunchBody, db: DbDep) -> dict[str, Any]:
     experiment = experiments.get(db, experiment_id)
-    batches = experiments.launch(db, experiment, body.batches)
+    batches = experiments.launch(db, experiment, body.batches, body.conditions, body.live)
     return {"batches": [b.index for b in batches], "status": experiment.status}
 
 
-@router.post("/experiments/{experiment_id}/status")
+@router.post(
+    "/experiments/{experiment_id}/status",
+    response_model=ExperimentInfo,
+    responses=errors(401, 404, 409, 422),
+)
 def set_status(experiment_id: str, body: StatusBody, db: DbDep) -> dict[str, Any]:
     experiment = experiments.set_status(db, experiments.get(db, experiment_id), body.status)
     return experiments.summary(experiment)
 
 
-@router.get("/experiments/{experiment_id}/grid")
+@router.get(
+    "/experiments/{experiment_id}/grid", response_model=Grid, responses=errors(401, 404, 422)
+)
 def grid(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     return experiments.status_grid(db, experiments.get(db, experiment_id))
 
 
-@router.get("/experiments/{experiment_id}/results")
+@router.get(
+    "/experiments/{experiment_id}/results",
+    response_model=Results,
+    responses=errors(401, 404, 422),
+)
 def get_results(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     # Imported here: the analysis stack (pandas, statsmodels, matplotlib) is ~170 MB that
     # the API process should only pay for when someone looks at results.
@@ -72,17 +104,23 @@ def get_results(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     return results(db, experiment_id)
 
 
-@router.post("/slots/{slot_id}/fail")
+@router.post("/slots/{slot_id}/fail", response_model=SlotView, responses=errors(401, 404, 409, 422))
 def fail_slot(slot_id: int, db: DbDep) -> dict[str, Any]:
     return slots.fail(db, slot_id)
 
 
-@router.post("/slots/{slot_id}/reopen")
+@router.post(
+    "/slots/{slot_id}/reopen", response_model=SlotView, responses=errors(401, 404, 409, 422)
+)
 def reopen_slot(slot_id: int, db: DbDep) -> dict[str, Any]:
     return slots.reopen(db, slot_id)
 
 
-@router.get("/sessions/{session_id}/events")
+@router.get(
+    "/sessions/{session_id}/events",
+    response_model=SessionEvents,
+    responses=errors(401, 404, 422),
+)
 def session_events(session_id: int, db: ReadDbDep) -> dict[str, Any]:
     session = db.get(StudySession, session_id)
     if session is None:
@@ -111,7 +149,15 @@ def session_events(session_id: int, db: ReadDbDep) -> dict[str, Any]:
     }
 
 
-@router.get("/experiments/{experiment_id}/export")
+@router.get(
+    "/experiments/{experiment_id}/export",
+    response_class=Response,
+    response_model=None,
+    responses={
+        **file_response("application/zip", "The export: CSVs, events.jsonl and a README."),
+        **errors(401, 404, 422),
+    },
+)
 def export(experiment_id: str, db: ReadDbDep, pseudonymise: bool = Query(False)) -> Response:
     from natprog.study.export import export_zip
 
@@ -125,7 +171,15 @@ def export(experiment_id: str, db: ReadDbDep, pseudonymise: bool = Query(False))
     )
 
 
-@router.get("/experiments/{experiment_id}/bonus.csv")
+@router.get(
+    "/experiments/{experiment_id}/bonus.csv",
+    response_class=Response,
+    response_model=None,
+    responses={
+        **file_response("text/csv", "Prolific's bulk bonus format: PID,amount."),
+        **errors(401, 404, 422),
+    },
+)
 def bonus(experiment_id: str, db: ReadDbDep, pseudonymise: bool = Query(False)) -> Response:
     from natprog.study.export import bonus_csv_for
 

@@ -8,11 +8,12 @@ from fastapi import APIRouter
 from sqlalchemy import text
 
 from natprog.api.deps import ServicesDep
+from natprog.api.responses.health import Health
 
 router = APIRouter(tags=["health"])
 
 
-@router.get("/api/health")
+@router.get("/api/health", response_model=Health)
 def health(services: ServicesDep) -> dict[str, Any]:
     try:
         with services.engine.connect() as conn:

@@ -18,6 +18,18 @@ from natprog.api.deps import (
     ReadParticipantDep,
     ServicesDep,
 )
+from natprog.api.responses.common import PARTICIPANT_AUTH, Ok, errors
+from natprog.api.responses.participant import (
+    DPRunResponse,
+    DPTeachResponse,
+    EnterResponse,
+    Heartbeat,
+    JobView,
+    PublicInfo,
+    SessionView,
+    SuggestedGoal,
+    WorkspaceSaved,
+)
 from natprog.api.schemas import (
     EnterBody,
     FinishBody,
@@ -38,7 +50,9 @@ MAX_EVENT_BYTES = 10_000
 MAX_WORKSPACE_BYTES = 200_000
 
 
-@router.get("/api/experiments/{experiment_id}/public")
+@router.get(
+    "/api/experiments/{experiment_id}/public", response_model=PublicInfo, responses=errors(404, 422)
+)
 def public_info(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     """What the entry page may show before a participant has a session."""
     experiment = experiments.get(db, experiment_id)
@@ -52,7 +66,11 @@ def public_info(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     }
 
 
-@router.post("/api/experiments/{experiment_id}/enter")
+@router.post(
+    "/api/experiments/{experiment_id}/enter",
+    response_model=EnterResponse,
+    responses=errors(404, 409, 422),
+)
 def enter(experiment_id: str, body: EnterBody, db: DbDep, services: ServicesDep) -> dict[str, Any]:
     args = (db, experiment_id, body.prolific_pid, body.study_id, body.session_id)
     if services.entry_lock is None:
@@ -72,35 +90,66 @@ def enter(experiment_id: str, body: EnterBody, db: DbDep, services: ServicesDep)
     return data
 
 
-@router.get("/api/session")
+@router.get(
+    "/api/session",
+    response_model=SessionView,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def get_session(session: ReadParticipantDep, db: ReadDbDep) -> dict[str, Any]:
     return sessions.view(db, session)
 
 
-@router.post("/api/session/phase")
+@router.post(
+    "/api/session/phase",
+    response_model=SessionView,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def set_phase(body: PhaseBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
     sessions.advance(db, session, body.phase, body.agree)
     return sessions.view(db, session)
 
 
-@router.post("/api/session/finish")
+@router.post(
+    "/api/session/finish",
+    response_model=SessionView,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def finish(body: FinishBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
     return sessions.finish(db, session, body.answers)
 
 
-@router.post("/api/session/dp/run")
+@router.post(
+    "/api/session/dp/run",
+    response_model=DPRunResponse,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def dp_run(body: ProgramBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
     result = sessions.dp_run(db, session, body.program)
     return {**result, "session": sessions.view(db, session)}
 
 
-@router.post("/api/session/dp/teach")
+@router.post(
+    "/api/session/dp/teach",
+    response_model=DPTeachResponse,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def dp_teach(body: TeachBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
     macro = sessions.dp_teach(db, session, body.name, body.program)
     return {"macro": macro, "session": sessions.view(db, session)}
 
 
-@router.post("/api/session/jobs", status_code=status.HTTP_202_ACCEPTED)
+@router.post(
+    "/api/session/jobs",
+    status_code=status.HTTP_202_ACCEPTED,
+    response_model=JobView,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def submit_job(
     body: JobBody, session: ParticipantDep, db: DbDep, services: ServicesDep
 ) -> dict[str, Any]:
@@ -109,19 +158,34 @@ def submit_job(
     return search_jobs.view(job)
 
 
-@router.get("/api/session/jobs/{job_id}")
+@router.get(
+    "/api/session/jobs/{job_id}",
+    response_model=JobView,
+    responses=errors(401, 404, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def get_job(job_id: str, session: ReadParticipantDep, db: ReadDbDep) -> dict[str, Any]:
     return search_jobs.get(db, session, job_id)
 
 
-@router.post("/api/session/jobs/{job_id}/cancel")
+@router.post(
+    "/api/session/jobs/{job_id}/cancel",
+    response_model=JobView,
+    responses=errors(401, 404, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def cancel_job(
     job_id: str, session: ParticipantDep, db: DbDep, services: ServicesDep
 ) -> dict[str, Any]:
     return search_jobs.cancel(db, services.runner, session, job_id)
 
 
-@router.post("/api/session/suggest-goal")
+@router.post(
+    "/api/session/suggest-goal",
+    response_model=SuggestedGoal,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def suggest_goal(
     body: HintBody, session: ParticipantDep, db: DbDep, services: ServicesDep
 ) -> dict[str, Any]:
@@ -152,7 +216,12 @@ def _by_words(hint: str) -> str:
     raise Invalid("no item name found in the hint: choose the goal yourself")
 
 
-@router.post("/api/session/events")
+@router.post(
+    "/api/session/events",
+    response_model=Ok,
+    responses=errors(401, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def ui_event(body: UiEventBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
     if len(json.dumps(body.payload)) > MAX_EVENT_BYTES:
         raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
@@ -160,14 +229,24 @@ def ui_event(body: UiEventBody, session: ParticipantDep, db: DbDep) -> dict[str,
     return {"ok": True}
 
 
-@router.put("/api/session/workspace")
+@router.put(
+    "/api/session/workspace",
+    response_model=WorkspaceSaved,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def save_workspace(body: WorkspaceBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
     if len(json.dumps(body.workspace)) > MAX_WORKSPACE_BYTES:
         raise Invalid(f"the workspace is over {MAX_WORKSPACE_BYTES // 1000} kB")
     return {"workspace_rev": sessions.save_workspace(db, session, body.workspace, body.base_rev)}
 
 
-@router.post("/api/session/heartbeat")
+@router.post(
+    "/api/session/heartbeat",
+    response_model=Heartbeat,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
 def heartbeat(session: ParticipantDep, db: DbDep) -> dict[str, Any]:
     sessions.heartbeat(db, session)
     return {

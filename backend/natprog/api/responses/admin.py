@@ -1,0 +1,155 @@
+"""What the experimenter API answers: experiments, the live grid, results, repairs, events."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any
+
+from pydantic import BaseModel, Field
+
+from natprog.study.config import ExperimentConfig
+from natprog.study.states import Condition, ExperimentStatus, Phase, SessionStatus, SlotStatus
+
+
+class ExperimentInfo(BaseModel):
+    id: str
+    name: str
+    status: ExperimentStatus
+    created_at: datetime
+    config: ExperimentConfig
+
+
+class ExperimentView(ExperimentInfo):
+    participant_url: str = Field(description="The study link to give Prolific.")
+    admin_url: str
+
+
+class Launched(BaseModel):
+    batches: list[int] = Field(description="Indices of the batches added.")
+    status: ExperimentStatus
+
+
+class SlotCounts(BaseModel):
+    open: int
+    leased: int
+    completed: int
+
+
+class GridSlot(BaseModel):
+    id: int
+    generation: int
+    status: SlotStatus
+    session_id: int | None
+    abandoned: int = Field(description="How many sessions in this slot were abandoned.")
+
+
+class GridChain(BaseModel):
+    id: int
+    batch: int
+    condition: Condition
+    slots: list[GridSlot]
+
+
+class ActiveParticipant(BaseModel):
+    session_id: int
+    prolific_pid: str
+    chain_id: int
+    generation: int
+    condition: Condition
+    phase: Phase
+    built: int
+    seconds_left: float | None
+    last_seen_seconds: float
+
+
+class Grid(BaseModel):
+    """Chains × generations with slot states, and who is active now."""
+
+    experiment: ExperimentInfo
+    counts: SlotCounts
+    chains: list[GridChain]
+    active: list[ActiveParticipant]
+
+
+class ResultSession(BaseModel):
+    session_id: int
+    condition: Condition
+    chain: str
+    generation: int
+    items_built: int
+    submissions: int
+    library_size: int
+
+
+class SummaryRow(BaseModel):
+    """Mean goals built with a bootstrap CI, by condition (and generation)."""
+
+    condition: Condition
+    n: int
+    mean: float | None
+    ci_low: float | None
+    ci_high: float | None
+
+
+class GenerationRow(SummaryRow):
+    generation: int
+
+
+class CoefRow(BaseModel):
+    term: str
+    model: str
+    estimate: float | None
+    ci_low: float | None
+    ci_high: float | None
+    p: float | None
+
+
+class TrendRow(CoefRow):
+    condition: Condition
+
+
+class EffortRow(CoefRow):
+    effort: str
+
+
+class Results(BaseModel):
+    """The paper's analyses on the sessions completed so far."""
+
+    n_sessions: int
+    sessions: list[ResultSession]
+    by_condition: list[SummaryRow]
+    by_generation: list[GenerationRow]
+    trends: list[TrendRow]
+    effort: list[EffortRow]
+    trends_error: str | None = Field(default=None, description="Why trends are missing.")
+    effort_error: str | None = Field(default=None, description="Why effort rows are missing.")
+
+
+class SlotView(BaseModel):
+    id: int
+    status: SlotStatus
+    generation: int
+    session_id: int | None
+
+
+class SessionBrief(BaseModel):
+    id: int
+    status: SessionStatus
+    phase: Phase
+    condition: Condition
+    generation: int
+    built: list[str]
+    submissions: int
+
+
+class EventView(BaseModel):
+    id: int
+    kind: str
+    payload: dict[str, Any]
+    server_time: datetime
+    session_time: float | None = Field(description="Seconds since the task started.")
+
+
+class SessionEvents(BaseModel):
+    session: SessionBrief
+    events: list[EventView]

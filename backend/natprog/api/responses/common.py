@@ -1,0 +1,79 @@
+"""What every part of the API shares: the error body, the error responses each operation
+documents, and the two auth schemes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import Security
+from fastapi.security import APIKeyHeader, HTTPBearer
+from pydantic import BaseModel, Field
+
+
+class ErrorBody(BaseModel):
+    """Every error answer (4xx and 503): one readable sentence, and for the cases a client
+    must react to (not just show) a machine-readable `code`, e.g. `time_up`, `job_running`,
+    `workspace_conflict`, `expired`. Request validation (422) also carries pydantic's
+    `errors` list."""
+
+    detail: str = Field(description="What was wrong, in one or more sentences.")
+    code: str | None = Field(default=None, description="Names the case, for clients to branch on.")
+    errors: list[dict[str, Any]] | None = Field(
+        default=None, description="422 from request validation only: each problem found."
+    )
+
+
+class Ok(BaseModel):
+    ok: bool = True
+
+
+ERROR_MEANINGS: dict[int, str] = {
+    400: "The request could not be understood.",
+    401: "The token is missing or unknown.",
+    403: "Not allowed.",
+    404: "No such experiment, session, job or slot.",
+    409: "Valid, but not now: wrong phase, time up, a search already running, a stale save.",
+    413: "The request body is too large.",
+    422: "The request is malformed or a value is out of range.",
+    429: "Too many requests: wait and retry.",
+    503: "The database or another service the answer needs is unavailable.",
+}
+
+
+def errors(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """The `responses=` of a route that may answer with these error statuses."""
+    return {code: {"model": ErrorBody, "description": ERROR_MEANINGS[code]} for code in codes}
+
+
+def file_response(media_type: str, description: str) -> dict[int | str, dict[str, Any]]:
+    """The 200 of a download: its media type, with a binary body."""
+    return {
+        200: {
+            "description": description,
+            "content": {media_type: {"schema": {"type": "string", "format": "binary"}}},
+        }
+    }
+
+
+# The auth schemes, declared for the OpenAPI schema (and so for the generated client): the
+# checks themselves are `deps.get_participant` and `deps.require_admin`. auto_error=False: a
+# missing or malformed header is answered by those checks, with the app's own 401 body.
+participant_bearer = HTTPBearer(
+    scheme_name="ParticipantToken",
+    description="The token `POST /api/experiments/{id}/enter` returned: `Bearer <token>`.",
+    auto_error=False,
+)
+admin_bearer = HTTPBearer(
+    scheme_name="AdminBearer",
+    description="The admin token as `Authorization: Bearer <token>`.",
+    auto_error=False,
+)
+admin_header = APIKeyHeader(
+    name="X-Admin-Token",
+    scheme_name="AdminToken",
+    description="The admin token in the `X-Admin-Token` header (the alternative to bearer).",
+    auto_error=False,
+)
+
+PARTICIPANT_AUTH = [Security(participant_bearer)]
+ADMIN_AUTH = [Security(admin_bearer), Security(admin_header)]

@@ -1,0 +1,199 @@
+"""What the participant API answers: the entry, the session view, DP runs, search jobs."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, Field
+
+from natprog.study.config import Question
+from natprog.study.states import Condition, EntryKind, ExperimentStatus, JobStatus, Phase
+from natprog.study.states import SessionStatus as SessionState
+
+
+class PublicInfo(BaseModel):
+    """What the entry page may show before a participant has a session."""
+
+    id: str
+    status: ExperimentStatus
+    session_minutes: float
+    bonus_per_goal: float
+    goals_per_generation: int
+
+
+class EnteredSession(BaseModel):
+    """A session to work in (new, or resumed with the same Prolific PID)."""
+
+    status: Literal[EntryKind.SESSION]
+    message: str
+    token: str
+    session_id: int
+    resumed: bool
+
+
+class NotEntered(BaseModel):
+    """No session now: `wait` (retry after `retry_after` s), or no place / expired, with the
+    completion code to return to Prolific with."""
+
+    status: Literal[EntryKind.WAIT, EntryKind.NO_PLACE, EntryKind.EXPIRED]
+    message: str
+    retry_after: int | None = None
+    completion_code: str | None = None
+    redirect_url: str | None = None
+
+
+EnterResponse = Annotated[EnteredSession | NotEntered, Field(discriminator="status")]
+
+
+class GoalView(BaseModel):
+    item: str
+    built: bool
+
+
+class LibraryItemBase(BaseModel):
+    id: int = Field(description="Database id of the entry.")
+    position: int = Field(description="Position in the chain's library (DS calls use it).")
+    generation: int
+    mine: bool = Field(description="Added by this session.")
+
+
+class DPMacroView(LibraryItemBase):
+    """DP: a named macro; a step is an action or another macro's name."""
+
+    name: str
+    steps: list[str]
+
+
+class CallStep(BaseModel):
+    call: int = Field(description="Position of an earlier DS program.")
+
+
+class DSProgramView(LibraryItemBase):
+    """DS: a deterministic program; a step is an action or a call of an earlier program."""
+
+    goal: str
+    hint: str
+    steps: list[str | CallStep]
+
+
+class SubProblemStep(BaseModel):
+    goal: str
+    hint: str
+
+
+class NPDecompositionView(LibraryItemBase):
+    """NP: a decomposition; a step is an action or a sub-problem solved anew at run time."""
+
+    goal: str
+    hint: str
+    steps: list[str | SubProblemStep]
+
+
+LibraryItem = DPMacroView | DSProgramView | NPDecompositionView
+
+
+class ActiveJobRef(BaseModel):
+    id: str
+    status: JobStatus
+    goal: str
+
+
+class SessionView(BaseModel):
+    """Everything the participant app shows, from the server's point of view."""
+
+    session_id: int
+    status: SessionState
+    phase: Phase
+    mode: Condition
+    generation: int
+    goals: list[GoalView]
+    score: int
+    inventory: dict[str, int] = Field(description="Crafted items held (raw materials unlisted).")
+    slots: list[str] = Field(description="The 0–2 items in the input slots.")
+    seconds_left: float | None
+    session_seconds: float
+    task_ends_at: datetime | None
+    recipe_book: dict[str, list[str]] = Field(description="`{item: [in1, in2]}`.")
+    library: list[LibraryItem]
+    job: ActiveJobRef | None
+    submissions: int
+    questions: list[Question]
+    bonus_per_goal: float
+    solver_timeout: float
+    workspace: dict[str, Any] | None
+    workspace_rev: int
+    completion_code: str | None = Field(default=None, description="Once done or abandoned.")
+    redirect_url: str | None = Field(default=None, description="Prolific's completion URL.")
+
+
+class DPFailure(BaseModel):
+    step: int
+    step_text: str
+    action: int
+    action_text: str
+    reason: str
+    message: str
+
+
+class DPRunResponse(BaseModel):
+    ok: bool
+    actions: list[str]
+    failure: DPFailure | None
+    built: list[str]
+    session: SessionView
+
+
+class TaughtMacro(BaseModel):
+    name: str
+    steps: list[str]
+    id: int
+
+
+class DPTeachResponse(BaseModel):
+    macro: TaughtMacro
+    session: SessionView
+
+
+class PlanNodeView(BaseModel):
+    """A node of a plan tree: a goal, its hint, and the steps (actions or nodes) that made it."""
+
+    goal: str
+    hint: str
+    steps: list[str | PlanNodeView]
+    entry: int | None = None
+
+
+class PlanResultView(BaseModel):
+    status: str = Field(description="The search's verdict: solved, failed, timeout, cancelled.")
+    actions: list[str]
+    tree: PlanNodeView | None
+    stats: dict[str, Any] = Field(default_factory=dict)
+
+
+class JobView(BaseModel):
+    id: str
+    status: JobStatus
+    goal: str
+    hint: str
+    elapsed: float = Field(description="Seconds since submission (until it finished).")
+    queued_seconds: float | None = Field(description="Seconds it waited for a worker.")
+    cancel_requested: bool
+    result: PlanResultView | None = Field(default=None, description="Once final.")
+    error: str | None = Field(default=None, description="Once final: why, for errors.")
+
+
+class SuggestedGoal(BaseModel):
+    goal: str
+    hint: str
+
+
+class WorkspaceSaved(BaseModel):
+    workspace_rev: int
+
+
+class Heartbeat(BaseModel):
+    ok: bool
+    seconds_left: float | None
+    phase: Phase
+    workspace_rev: int
