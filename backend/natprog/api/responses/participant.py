@@ -99,6 +99,14 @@ class ActiveJobRef(BaseModel):
     goal: str
 
 
+class ComprehensionItem(BaseModel):
+    """A comprehension-check question as the participant sees it (without its answer)."""
+
+    id: str
+    text: str
+    options: list[str]
+
+
 class SessionView(BaseModel):
     """Everything the participant app shows, from the server's point of view."""
 
@@ -125,6 +133,25 @@ class SessionView(BaseModel):
     workspace_rev: int
     completion_code: str | None = Field(default=None, description="Once done or abandoned.")
     redirect_url: str | None = Field(default=None, description="Prolific's completion URL.")
+    # The experimenter's study texts and comprehension check (`sessions.study_text`).
+    consent_text: str = ""
+    ethics_reference: str = ""
+    contact: str = ""
+    data_retention: str = ""
+    instructions_text: str = ""
+    comprehension: list[ComprehensionItem] = Field(default_factory=list)
+    comprehension_attempts: int = 0
+    # Where the session stands (`sessions.phase_view`).
+    end_reason: str | None = Field(default=None, description="Why an abandoned session ended.")
+    ended_message: str | None = None
+    deadline_at: datetime | None = None
+    deadline_phase: str | None = Field(
+        default=None, description="The phase the deadline bounds, or `absolute`."
+    )
+    deadline_seconds: float | None = None
+    comprehension_passed: bool = True
+    comprehension_attempts_left: int = 0
+    pilot: bool = False
 
 
 class DPFailure(BaseModel):
