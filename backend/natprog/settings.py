@@ -9,6 +9,7 @@ from __future__ import annotations
 import secrets
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -25,6 +26,22 @@ class Settings(BaseSettings):
     sweep_seconds: float = Field(default=15.0, gt=0, alias="NATPROG_SWEEP_SECONDS")
     # Off in tests that do not need the model: the distance proposer then falls back to naive.
     embeddings: bool = Field(default=True, alias="NATPROG_EMBEDDINGS")
+    # Prolific's API (natprog.prolific): on when a token is set.
+    prolific_token: str = Field(default="", alias="NATPROG_PROLIFIC_TOKEN")
+    prolific_api_url: str = Field(
+        default="https://api.prolific.com", alias="NATPROG_PROLIFIC_API_URL"
+    )
+    prolific_currency: Literal["GBP", "USD"] = Field(
+        default="GBP", alias="NATPROG_PROLIFIC_CURRENCY"
+    )
+    prolific_workspace_id: str = Field(default="", alias="NATPROG_PROLIFIC_WORKSPACE_ID")
+    prolific_poll_seconds: float = Field(default=45.0, gt=0, alias="NATPROG_PROLIFIC_POLL_SECONDS")
+    # The first retry's wait after a 429/5xx/timeout (doubling each time); tests shorten it.
+    prolific_backoff: float = Field(default=1.0, ge=0, alias="NATPROG_PROLIFIC_BACKOFF")
+
+    @property
+    def prolific_enabled(self) -> bool:
+        return bool(self.prolific_token)
 
     def resolved_admin_token(self) -> str:
         """The admin token: the configured one, else one generated once and kept in data_dir."""

@@ -221,3 +221,52 @@ class PlannerJob(Base):
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     seconds: Mapped[float | None] = mapped_column(Float, nullable=True)
+
+
+class ProlificStudy(Base):
+    """The Prolific study an experiment was published as (one per experiment), and the webhook
+    subscription that reports its submissions."""
+
+    __tablename__ = "prolific_studies"
+
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), primary_key=True)
+    study_id: Mapped[str] = mapped_column(String(64), unique=True)
+    status: Mapped[str] = mapped_column(String(24))  # Prolific's: UNPUBLISHED|ACTIVE|PAUSED|…
+    places: Mapped[int] = mapped_column(Integer)  # total_available_places as last set
+    subscription_id: Mapped[str | None] = mapped_column(String(64), nullable=True)
+    hook_secret: Mapped[str | None] = mapped_column(String(256), nullable=True)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    synced_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+
+
+class ProlificSubmission(Base):
+    """A Prolific submission (one participant's place) as last seen, by poll or webhook."""
+
+    __tablename__ = "prolific_submissions"
+
+    id: Mapped[str] = mapped_column(String(64), primary_key=True)  # Prolific's SESSION_ID
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
+    prolific_pid: Mapped[str] = mapped_column(String(64))
+    status: Mapped[str] = mapped_column(String(24))
+    excluded: Mapped[bool] = mapped_column(Boolean, default=False)  # never approved
+    approved_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime())
+
+
+class BonusPayment(Base):
+    """One session's bonus: recorded ('intended') before Prolific is asked, so a rerun after an
+    interruption reconciles instead of paying again; at most one row per session."""
+
+    __tablename__ = "bonus_payments"
+
+    id: Mapped[int] = mapped_column(Id, primary_key=True, autoincrement=True)
+    experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id"), unique=True)
+    prolific_pid: Mapped[str] = mapped_column(String(64))
+    amount_cents: Mapped[int] = mapped_column(Integer)
+    currency: Mapped[str] = mapped_column(String(3))
+    status: Mapped[str] = mapped_column(String(16))  # intended|created|paying|paid
+    bulk_id: Mapped[str | None] = mapped_column(String(64), nullable=True)
+    fees_cents: Mapped[int | None] = mapped_column(Integer, nullable=True)  # of the whole bulk
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    paid_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)

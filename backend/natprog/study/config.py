@@ -155,6 +155,17 @@ class ExperimentConfig(BaseModel):
     # Off by default (the app as before); DEFAULT_COMPREHENSION is the console's example.
     comprehension: list[ComprehensionQuestion] = Field(default_factory=list, max_length=20)
     comprehension_attempts: int = Field(default=2, ge=1, le=10)
+    # Publishing on Prolific (natprog.prolific.publish): the study's public text, its base
+    # reward in pounds or dollars (NATPROG_PROLIFIC_CURRENCY), the time Prolific tells
+    # participants it takes, and whether completed sessions are approved without review.
+    prolific_description: str = Field(
+        default="A short game in which you teach a computer program to craft items.",
+        min_length=1,
+        max_length=5000,
+    )
+    prolific_reward: float = Field(default=2.00, gt=0, le=500)
+    prolific_estimated_minutes: int = Field(default=20, ge=1, le=24 * 60)
+    auto_approve: bool = False
 
     @field_validator("conditions")
     @classmethod

@@ -1,0 +1,58 @@
+"""Response models of the Prolific endpoints (console and webhook)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, Field
+
+
+class ProlificStatus(BaseModel):
+    enabled: bool = Field(description="Whether NATPROG_PROLIFIC_TOKEN is set.")
+    currency: str = Field(description="GBP or USD: what rewards and bonuses are paid in.")
+    study_id: str | None = Field(description="The Prolific study, once published (or drafted).")
+    status: str | None = Field(description="Prolific's study status: UNPUBLISHED, ACTIVE, …")
+    places: int | None = Field(description="total_available_places as last set on Prolific.")
+    open_slots: int = Field(description="Chains whose next generation can be taken now.")
+    webhook: bool = Field(description="Whether Prolific reports submissions by webhook.")
+    synced_at: str | None = Field(description="The last poll (ISO 8601).")
+    submissions: dict[str, int] = Field(description="Submissions seen, by Prolific status.")
+    excluded: int = Field(description="Sessions held back from approval.")
+
+
+class SyncResult(BaseModel):
+    changed: int = Field(description="Submissions whose status changed.")
+    freed_sessions: list[int] = Field(description="Sessions whose slot was freed.")
+    approved: int = Field(description="Submissions approved now.")
+    places: int | None = Field(description="total_available_places now.")
+
+
+class Approved(BaseModel):
+    approved: int
+
+
+class PayLine(BaseModel):
+    session_id: int
+    prolific_pid: str
+    amount: float = Field(description="In the currency.")
+    status: str = Field(description="due, intended, created, paying or paid.")
+
+
+class PayReport(BaseModel):
+    currency: str
+    lines: list[PayLine]
+    amount: float = Field(description="Bonuses this run pays.")
+    fees: float | None = Field(description="Prolific's fees and VAT on them, once set up.")
+    total: float | None = Field(description="amount + fees.")
+    paid_before: float = Field(description="Bonuses paid by earlier runs.")
+    bulk_ids: list[str]
+    paid: bool
+
+
+class Excluded(BaseModel):
+    session_id: int
+    excluded: bool
+
+
+class HookResult(BaseModel):
+    applied: bool
+    reason: str | None = None
+    freed_session: int | None = None

@@ -1,0 +1,101 @@
+"""Prolific in the console (publish, sync, approve, pay) and Prolific's webhook."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, BackgroundTasks, Depends, Header, Request
+from pydantic import BaseModel, ConfigDict
+
+from natprog.api.deps import DbDep, ReadDbDep, ServicesDep, require_admin
+from natprog.api.responses.prolific import (
+    Approved,
+    Excluded,
+    HookResult,
+    PayReport,
+    ProlificStatus,
+    SyncResult,
+)
+from natprog.prolific import payments, publish, sync, views, webhook
+from natprog.prolific.service import client_for, places_after_change
+
+admin = APIRouter(prefix="/api/admin", tags=["prolific"], dependencies=[Depends(require_admin)])
+hooks = APIRouter(tags=["prolific"])
+
+
+class _Body(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class PublishBody(_Body):
+    draft: bool = False
+
+
+class PayBody(_Body):
+    dry_run: bool = True
+
+
+class ExcludeBody(_Body):
+    excluded: bool = True
+
+
+@admin.get("/experiments/{experiment_id}/prolific", response_model=ProlificStatus)
+def prolific_status(experiment_id: str, db: ReadDbDep, services: ServicesDep) -> dict[str, Any]:
+    return views.status(db, services.settings, experiment_id)
+
+
+@admin.post("/experiments/{experiment_id}/prolific/publish", response_model=ProlificStatus)
+def prolific_publish(
+    experiment_id: str, body: PublishBody, db: DbDep, services: ServicesDep
+) -> dict[str, Any]:
+    with client_for(services.settings) as client:
+        publish.publish(db, client, services.settings, experiment_id, body.draft)
+    return views.status(db, services.settings, experiment_id)
+
+
+@admin.post("/experiments/{experiment_id}/prolific/sync", response_model=SyncResult)
+def prolific_sync(experiment_id: str, db: DbDep, services: ServicesDep) -> dict[str, Any]:
+    with client_for(services.settings) as client:
+        return views.sync_result(sync.sync(db, client, experiment_id))
+
+
+@admin.post("/experiments/{experiment_id}/prolific/approve", response_model=Approved)
+def prolific_approve(experiment_id: str, db: DbDep, services: ServicesDep) -> dict[str, Any]:
+    with client_for(services.settings) as client:
+        return {"approved": sync.approve(db, client, experiment_id)}
+
+
+@admin.post("/experiments/{experiment_id}/prolific/pay", response_model=PayReport)
+def prolific_pay(
+    experiment_id: str, body: PayBody, db: DbDep, services: ServicesDep
+) -> dict[str, Any]:
+    currency = services.settings.prolific_currency
+    with client_for(services.settings) as client:
+        run = payments.preview if body.dry_run else payments.pay
+        return views.pay_report(run(db, client, experiment_id, currency))
+
+
+@admin.post("/experiments/{experiment_id}/sessions/{session_id}/exclude", response_model=Excluded)
+def exclude_session(
+    experiment_id: str, session_id: int, body: ExcludeBody, db: DbDep
+) -> dict[str, Any]:
+    sync.exclude(db, experiment_id, session_id, body.excluded)
+    return {"session_id": session_id, "excluded": body.excluded}
+
+
+@hooks.post(publish.HOOK_PATH, response_model=HookResult)
+async def prolific_hook(
+    request: Request,
+    services: ServicesDep,
+    tasks: BackgroundTasks,
+    signature: Annotated[str | None, Header(alias="X-Prolific-Request-Signature")] = None,
+    timestamp: Annotated[str | None, Header(alias="X-Prolific-Request-Timestamp")] = None,
+) -> dict[str, Any]:
+    """Prolific's `submission.status.change` events: signature checked, each applied once."""
+    body = await request.body()
+    result, experiment_id = await services.write(
+        lambda db: webhook.receive(db, signature, timestamp, body)
+    )
+    if result["applied"] and experiment_id and services.settings.prolific_enabled:
+        tasks.add_task(places_after_change, services.settings, services.sessions, experiment_id)
+    return result

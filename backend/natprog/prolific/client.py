@@ -1,0 +1,241 @@
+"""A typed client for the parts of Prolific's public API a study needs.
+
+Endpoints and fields as in Prolific's API reference (docs.prolific.com/api-reference): studies
+(create, get, update places, transition), submissions (list, transition, bulk approve), bulk
+bonus payments (create, pay), hooks (workspaces, secrets, subscriptions). Amounts are in the
+smallest unit of the account's currency (pence or cents), as Prolific's API uses them.
+
+Rate limits (429), server errors (5xx), timeouts and dropped connections are retried with
+exponential backoff (honouring Retry-After); anything else is raised at once as a
+ProlificError naming the request and Prolific's reason.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+from typing import Any
+
+import httpx
+from pydantic import BaseModel, ConfigDict, Field
+
+log = logging.getLogger("natprog.prolific")
+
+DEFAULT_API_URL = "https://api.prolific.com"
+RETRY_STATUSES = frozenset({429, 500, 502, 503, 504})
+
+
+class ProlificError(Exception):
+    """Prolific refused a request, or could not be reached after the retries."""
+
+    def __init__(self, message: str, status: int | None = None, body: Any = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.status = status
+        self.body = body
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="ignore", populate_by_name=True)
+
+
+class Study(_Model):
+    id: str
+    name: str = ""
+    status: str = "UNPUBLISHED"
+    total_available_places: int = 0
+    places_taken: int = 0
+    external_study_url: str = ""
+    reward: int = 0
+
+
+class Submission(_Model):
+    id: str
+    participant_id: str = Field(alias="participant_id")
+    status: str
+    study_id: str | None = None
+
+
+class BulkBonus(_Model):
+    """A created (not yet paid) bulk bonus payment: what it will cost."""
+
+    id: str
+    amount: int = 0  # the bonuses, in pence/cents
+    fees: int = 0
+    vat: int = 0
+    total_amount: int = 0
+
+
+class Subscription(_Model):
+    id: str
+    event_type: str
+    target_url: str
+    is_enabled: bool = True
+
+
+def _reason(response: httpx.Response) -> str:
+    """Prolific's error bodies look like {"error": {"detail": …, "title": …}} (sometimes a
+    plain dict of field errors): one readable line either way."""
+    try:
+        body = response.json()
+    except ValueError:
+        return response.text[:300] or response.reason_phrase
+    error = body.get("error", body) if isinstance(body, dict) else body
+    if isinstance(error, dict):
+        detail = error.get("detail", error)
+        if isinstance(detail, dict):
+            return "; ".join(f"{k}: {v}" for k, v in detail.items())
+        return str(detail)
+    return str(error)[:300]
+
+
+class ProlificClient:
+    def __init__(
+        self,
+        token: str,
+        base_url: str = DEFAULT_API_URL,
+        *,
+        timeout: float = 20.0,
+        retries: int = 4,
+        backoff: float = 1.0,
+        transport: httpx.BaseTransport | None = None,
+    ) -> None:
+        if not token:
+            raise ProlificError("no Prolific API token: set NATPROG_PROLIFIC_TOKEN")
+        self.retries = retries
+        self.backoff = backoff
+        self._http = httpx.Client(
+            base_url=base_url.rstrip("/"),
+            headers={"Authorization": f"Token {token}", "User-Agent": "natprog"},
+            timeout=timeout,
+            transport=transport,
+        )
+
+    def close(self) -> None:
+        self._http.close()
+
+    def __enter__(self) -> ProlificClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- transport --------------------------------------------------------------------------
+    def request(self, method: str, path: str, **kw: Any) -> httpx.Response:
+        what = f"{method} {path}"
+        for attempt in range(self.retries + 1):
+            last = attempt == self.retries
+            try:
+                response = self._http.request(method, path, **kw)
+            except (httpx.TimeoutException, httpx.TransportError) as err:
+                if last:
+                    raise ProlificError(
+                        f"Prolific did not answer {what} after {attempt + 1} tries: {err!r}"
+                    ) from None
+                self._sleep(attempt, None, what, type(err).__name__)
+                continue
+            if response.status_code in RETRY_STATUSES and not last:
+                self._sleep(
+                    attempt, response.headers.get("Retry-After"), what, response.status_code
+                )
+                continue
+            if response.is_error:
+                raise ProlificError(
+                    f"Prolific refused {what} ({response.status_code}): {_reason(response)}",
+                    response.status_code,
+                    response.text,
+                )
+            return response
+        raise AssertionError("unreachable")
+
+    def _sleep(self, attempt: int, retry_after: str | None, what: str, why: object) -> None:
+        delay = self.backoff * (2**attempt)
+        if retry_after:
+            with contextlib.suppress(ValueError):
+                delay = max(delay, min(float(retry_after), 60.0))
+        log.warning("Prolific %s: %s, retrying in %.1f s", what, why, delay)
+        time.sleep(delay)
+
+    def _json(self, method: str, path: str, **kw: Any) -> Any:
+        response = self.request(method, path, **kw)
+        return response.json() if response.content else {}
+
+    # -- studies ----------------------------------------------------------------------------
+    def create_study(self, payload: dict[str, Any]) -> Study:
+        return Study.model_validate(self._json("POST", "/api/v1/studies/", json=payload))
+
+    def get_study(self, study_id: str) -> Study:
+        return Study.model_validate(self._json("GET", f"/api/v1/studies/{study_id}/"))
+
+    def set_places(self, study_id: str, places: int) -> Study:
+        body = {"total_available_places": places}
+        return Study.model_validate(self._json("PATCH", f"/api/v1/studies/{study_id}/", json=body))
+
+    def transition_study(self, study_id: str, action: str) -> Study:
+        """action: PUBLISH, PAUSE, START (resume) or STOP."""
+        path = f"/api/v1/studies/{study_id}/transition/"
+        return Study.model_validate(self._json("POST", path, json={"action": action}))
+
+    # -- submissions ------------------------------------------------------------------------
+    def submissions(self, study_id: str) -> list[Submission]:
+        """Every submission of the study, following the pages."""
+        out: list[Submission] = []
+        path: str | None = f"/api/v1/studies/{study_id}/submissions/"
+        while path:
+            page = self._json("GET", path)
+            out += [Submission.model_validate(s) for s in page.get("results", [])]
+            nxt = (page.get("_links") or {}).get("next") or {}
+            href = nxt.get("href") if isinstance(nxt, dict) else None
+            path = href or None
+        return out
+
+    def transition_submission(self, submission_id: str, action: str) -> Submission:
+        path = f"/api/v1/submissions/{submission_id}/transition/"
+        return Submission.model_validate(self._json("POST", path, json={"action": action}))
+
+    def bulk_approve(self, study_id: str, submission_ids: list[str]) -> None:
+        body = {"study_id": study_id, "submission_ids": submission_ids}
+        self._json("POST", "/api/v1/submissions/bulk-approve/", json=body)
+
+    # -- bonuses ----------------------------------------------------------------------------
+    def create_bonuses(self, study_id: str, csv_bonuses: str) -> BulkBonus:
+        """Set up (not pay) bonuses: `csv_bonuses` is `PID,amount` lines, amounts in pounds or
+        dollars. The answer says what they will cost, fees included."""
+        body = {"study_id": study_id, "csv_bonuses": csv_bonuses}
+        data = self._json("POST", "/api/v1/submissions/bonus-payments/", json=body)
+        return BulkBonus.model_validate(data)
+
+    def pay_bonuses(self, bulk_id: str) -> None:
+        """Pay a bulk bonus set up by create_bonuses. A bulk is paid at most once by Prolific,
+        so its id makes a retried payment safe."""
+        self._json("POST", f"/api/v1/bulk-bonus-payments/{bulk_id}/pay/")
+
+    # -- hooks ------------------------------------------------------------------------------
+    def workspaces(self) -> list[dict[str, Any]]:
+        return list(self._json("GET", "/api/v1/workspaces/").get("results", []))
+
+    def hook_secret(self, workspace_id: str) -> str:
+        """The workspace's signing secret (Prolific keeps one active per workspace)."""
+        data = self._json("GET", "/api/v1/hooks/secrets/", params={"workspace_id": workspace_id})
+        found = data.get("results", [])
+        if found:
+            return str(found[0]["value"])
+        created = self._json("POST", "/api/v1/hooks/secrets/", json={"workspace_id": workspace_id})
+        return str(created["value"])
+
+    def subscriptions(self, workspace_id: str) -> list[Subscription]:
+        data = self._json(
+            "GET", "/api/v1/hooks/subscriptions/", params={"workspace_id": workspace_id}
+        )
+        return [Subscription.model_validate(s) for s in data.get("results", [])]
+
+    def subscribe(self, workspace_id: str, event_type: str, target_url: str) -> Subscription:
+        """Subscribe and confirm (Prolific answers with an X-Hook-Secret to send back)."""
+        body = {"workspace_id": workspace_id, "event_type": event_type, "target_url": target_url}
+        response = self.request("POST", "/api/v1/hooks/subscriptions/", json=body)
+        sub = Subscription.model_validate(response.json())
+        confirm = response.headers.get("X-Hook-Secret")
+        if confirm:
+            self._json("POST", f"/api/v1/hooks/subscriptions/{sub.id}/", json={"secret": confirm})
+        return sub

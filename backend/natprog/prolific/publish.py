@@ -1,0 +1,134 @@
+"""Publishing an experiment as a Prolific study: draft first, then (unless asked not to) live.
+
+The draft's id is stored before publishing, so a publish interrupted or refused half-way is
+finished by running it again instead of creating a second study.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from natprog.db.models import ProlificStudy, utcnow
+from natprog.prolific.client import ProlificClient, ProlificError
+from natprog.prolific.places import open_slots
+from natprog.settings import Settings
+from natprog.study import events, experiments
+from natprog.study.config import ExperimentConfig
+from natprog.study.errors import Conflict
+from natprog.study.prolific import participant_url
+
+log = logging.getLogger("natprog.prolific")
+
+HOOK_EVENT = "submission.status.change"
+HOOK_PATH = "/api/prolific/hooks"
+
+
+def _return(reason: str) -> list[dict[str, str]]:
+    return [{"action": "REQUEST_RETURN", "return_reason": reason}]
+
+
+REVIEW = [{"action": "MANUALLY_REVIEW"}]
+
+
+def completion_codes(config: ExperimentConfig) -> list[dict[str, Any]]:
+    """Each way a session can end, with what Prolific should do. A completed session is
+    reviewed by us, not approved by Prolific on the code, so that an excluded session can be
+    held back (auto_approve approves the others after each sync)."""
+    return [
+        {"code": config.completion_code, "code_type": "COMPLETED", "actions": REVIEW},
+        {
+            "code": config.no_place_code,
+            "code_type": "OTHER",
+            "actions": _return("All places were taken when you arrived: please return."),
+        },
+        {
+            "code": config.declined_code,
+            "code_type": "NO_CONSENT",
+            "actions": _return("You chose not to take part: please return the study."),
+        },
+        {"code": config.timed_out_code, "code_type": "OTHER", "actions": REVIEW},
+        {"code": config.screened_out_code, "code_type": "OTHER", "actions": REVIEW},
+    ]
+
+
+def study_payload(
+    experiment_id: str, config: ExperimentConfig, base_url: str, places: int
+) -> dict[str, Any]:
+    return {
+        "name": config.name,
+        "internal_name": f"natprog {experiment_id}",
+        "description": config.prolific_description,
+        "external_study_url": participant_url(base_url, experiment_id),
+        "prolific_id_option": "url_parameters",
+        "completion_codes": completion_codes(config),
+        "total_available_places": places,
+        "estimated_completion_time": config.prolific_estimated_minutes,
+        "maximum_allowed_time": int(config.max_minutes),
+        "reward": round(config.prolific_reward * 100),
+        "device_compatibility": ["desktop"],
+    }
+
+
+def _subscribe(client: ProlificClient, settings: Settings, row: ProlificStudy) -> None:
+    """Subscribe the server's webhook (once per workspace) and keep the signing secret.
+    A failure is logged, not raised: polling alone keeps the study in step."""
+    target = settings.public_base_url.rstrip("/") + HOOK_PATH
+    try:
+        workspace = settings.prolific_workspace_id
+        if not workspace:
+            found = client.workspaces()
+            if not found:
+                raise ProlificError("the account has no workspace")
+            workspace = str(found[0]["id"])
+        row.hook_secret = client.hook_secret(workspace)
+        existing = [
+            s
+            for s in client.subscriptions(workspace)
+            if s.target_url == target and s.event_type == HOOK_EVENT
+        ]
+        sub = existing[0] if existing else client.subscribe(workspace, HOOK_EVENT, target)
+        row.subscription_id = sub.id
+    except ProlificError as err:
+        log.warning("no Prolific webhook (polling only): %s", err)
+
+
+def publish(
+    db: Session, client: ProlificClient, settings: Settings, experiment_id: str, draft: bool
+) -> ProlificStudy:
+    experiment = experiments.get(db, experiment_id)
+    config = experiments.config_of(experiment)
+    row = db.get(ProlificStudy, experiment_id)
+    if row is not None and row.status != "UNPUBLISHED":
+        raise Conflict(f"already published on Prolific as study {row.study_id} ({row.status})")
+    if experiment.status != "live" and not draft:
+        raise Conflict(
+            f"the experiment is {experiment.status}: launch it first "
+            f"(natprog experiment launch {experiment_id}), or publish with --draft"
+        )
+    places = open_slots(db, experiment_id)
+    if places < 1:
+        raise Conflict("no open slots: launch batches first (natprog experiment launch)")
+    if row is None:
+        base = settings.public_base_url
+        created = client.create_study(study_payload(experiment_id, config, base, places))
+        row = ProlificStudy(
+            experiment_id=experiment_id,
+            study_id=created.id,
+            status=created.status,
+            places=places,
+            created_at=utcnow(),
+        )
+        db.add(row)
+        events.log(db, experiment_id, "prolific_draft", {"study_id": created.id, "places": places})
+        db.commit()
+        _subscribe(client, settings, row)
+        db.commit()
+    if not draft:
+        published = client.transition_study(row.study_id, "PUBLISH")
+        row.status = published.status
+        events.log(db, experiment_id, "prolific_published", {"study_id": row.study_id})
+        db.commit()
+    return row

@@ -1,0 +1,217 @@
+"""Applying Prolific's submission statuses to the study, by poll or webhook, each change once.
+
+A RETURNED, TIMED-OUT or REJECTED submission frees the participant's slot at once (their staged
+library additions are discarded, through the study's own abandon path); then the places on
+Prolific are set to what the chains can take. Completed sessions are approved when the
+experiment says so (auto_approve), never an excluded one.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from natprog.db.models import (
+    Experiment,
+    Participant,
+    ProlificStudy,
+    ProlificSubmission,
+    StudySession,
+    utcnow,
+)
+from natprog.prolific.client import ProlificClient
+from natprog.prolific.places import target_places
+from natprog.study import events, sessions
+from natprog.study.config import ExperimentConfig
+from natprog.study.errors import Conflict, NotFound
+
+log = logging.getLogger("natprog.prolific")
+
+FREES_SLOT = frozenset({"RETURNED", "TIMED-OUT", "REJECTED"})
+ACTIVE_STUDY = frozenset({"ACTIVE", "PAUSED", "PUBLISHING", "SCHEDULED"})
+
+
+@dataclass
+class SyncReport:
+    changed: int = 0  # submissions whose status changed
+    freed: list[int] = field(default_factory=list)  # sessions whose slot was freed
+    approved: int = 0
+    places: int | None = None
+
+
+def study_of(db: Session, experiment_id: str) -> ProlificStudy:
+    study = db.get(ProlificStudy, experiment_id)
+    if study is None:
+        raise NotFound(
+            f"experiment {experiment_id!r} is not on Prolific: natprog prolific publish first"
+        )
+    return study
+
+
+def _session_of(db: Session, experiment_id: str, submission_id: str) -> StudySession | None:
+    return db.scalars(
+        select(StudySession)
+        .join(Participant, Participant.id == StudySession.participant_id)
+        .where(
+            Participant.experiment_id == experiment_id,
+            Participant.prolific_session_id == submission_id,
+        )
+        .order_by(StudySession.id.desc())
+    ).first()
+
+
+def apply_status(
+    db: Session, experiment_id: str, submission_id: str, pid: str, status: str, source: str
+) -> int | bool | None:
+    """Record a submission's status. Returns False if it was already known (a duplicated
+    webhook, or a poll after the webhook), else the id of the session whose slot it freed (or
+    None). Commits."""
+    row = db.get(ProlificSubmission, submission_id)
+    if row is not None and row.status == status:
+        return False
+    now = utcnow()
+    previous = None if row is None else row.status
+    if row is None:
+        row = ProlificSubmission(
+            id=submission_id,
+            experiment_id=experiment_id,
+            prolific_pid=pid,
+            status=status,
+            excluded=False,
+            updated_at=now,
+        )
+        db.add(row)
+    row.status, row.updated_at = status, now
+    session = _session_of(db, experiment_id, submission_id)
+    events.log(
+        db,
+        experiment_id,
+        "prolific_submission",
+        {"submission_id": submission_id, "status": status, "source": source, "was": previous},
+        session,
+    )
+    freed = None
+    if status in FREES_SLOT and session is not None and session.status == "active":
+        freed = session.id
+        sessions.abandon(db, session, "prolific")  # commits
+    db.commit()
+    return freed
+
+
+def approve(db: Session, client: ProlificClient, experiment_id: str) -> int:
+    """Approve on Prolific every completed, non-excluded session awaiting review."""
+    study = study_of(db, experiment_id)
+    rows = (
+        db.execute(
+            select(ProlificSubmission)
+            .join(Participant, Participant.prolific_session_id == ProlificSubmission.id)
+            .join(StudySession, StudySession.participant_id == Participant.id)
+            .where(
+                ProlificSubmission.experiment_id == experiment_id,
+                Participant.experiment_id == experiment_id,
+                ProlificSubmission.status == "AWAITING REVIEW",
+                ProlificSubmission.excluded.is_(False),
+                ProlificSubmission.approved_at.is_(None),
+                StudySession.status == "completed",
+            )
+        )
+        .scalars()
+        .unique()
+        .all()
+    )
+    if not rows:
+        return 0
+    client.bulk_approve(study.study_id, [r.id for r in rows])
+    now = utcnow()
+    for r in rows:
+        r.approved_at, r.status = now, "APPROVED"
+    events.log(db, experiment_id, "prolific_approved", {"submissions": [r.id for r in rows]})
+    db.commit()
+    return len(rows)
+
+
+def exclude(db: Session, experiment_id: str, session_id: int, excluded: bool = True) -> None:
+    """Keep a session from being approved (or allow it again)."""
+    session = db.get(StudySession, session_id)
+    if session is None or session.experiment_id != experiment_id:
+        raise NotFound(f"no session {session_id} in experiment {experiment_id!r}")
+    participant = db.get(Participant, session.participant_id)
+    assert participant is not None
+    row = db.get(ProlificSubmission, participant.prolific_session_id)
+    if row is None:
+        row = ProlificSubmission(
+            id=participant.prolific_session_id,
+            experiment_id=experiment_id,
+            prolific_pid=participant.prolific_pid,
+            status="UNKNOWN",
+            excluded=excluded,
+            updated_at=utcnow(),
+        )
+        db.add(row)
+    if row.approved_at is not None and excluded:
+        raise Conflict(f"session {session_id} was already approved on Prolific")
+    row.excluded = excluded
+    events.log(db, experiment_id, "prolific_excluded", {"excluded": excluded}, session)
+    db.commit()
+
+
+def update_places(
+    db: Session, client: ProlificClient, experiment_id: str, statuses: dict[str, str] | None = None
+) -> int:
+    """Set total_available_places so that Prolific never recruits into a full chain."""
+    study = study_of(db, experiment_id)
+    if statuses is None:
+        statuses = {s.id: s.status for s in client.submissions(study.study_id)}
+    places = target_places(db, experiment_id, statuses)
+    if places != study.places and study.status != "COMPLETED":
+        client.set_places(study.study_id, places)
+        events.log(db, experiment_id, "prolific_places", {"from": study.places, "to": places})
+        study.places = places
+    db.commit()
+    return places
+
+
+def sync(db: Session, client: ProlificClient, experiment_id: str) -> SyncReport:
+    """One full poll: statuses, freed slots, approvals (if auto), places."""
+    study = study_of(db, experiment_id)
+    experiment = db.get(Experiment, experiment_id)
+    assert experiment is not None
+    report = SyncReport()
+    remote = client.get_study(study.study_id)
+    study.status = remote.status
+    subs = client.submissions(study.study_id)
+    for s in subs:
+        result = apply_status(db, experiment_id, s.id, s.participant_id, s.status, "poll")
+        if result is not False:
+            report.changed += 1
+            if isinstance(result, int):
+                report.freed.append(result)
+    if ExperimentConfig.model_validate(experiment.config).auto_approve:
+        report.approved = approve(db, client, experiment_id)
+    statuses = {s.id: s.status for s in subs}
+    for r in db.scalars(
+        select(ProlificSubmission).where(ProlificSubmission.experiment_id == experiment_id)
+    ):
+        statuses[r.id] = r.status  # approvals just made, webhooks newer than the list
+    report.places = update_places(db, client, experiment_id, statuses)
+    study.synced_at = utcnow()
+    db.commit()
+    return report
+
+
+def sync_all(db: Session, client: ProlificClient) -> dict[str, SyncReport]:
+    """Poll every study that is running on Prolific (the background task's round)."""
+    out: dict[str, SyncReport] = {}
+    ids = db.scalars(
+        select(ProlificStudy.experiment_id).where(ProlificStudy.status.in_(ACTIVE_STUDY))
+    ).all()
+    for experiment_id in ids:
+        try:
+            out[experiment_id] = sync(db, client, experiment_id)
+        except Exception:
+            db.rollback()
+            log.exception("Prolific sync of %s failed", experiment_id)
+    return out

@@ -1,0 +1,73 @@
+"""What the console and the CLI show of an experiment on Prolific (plain dicts that match the
+API's response models)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from natprog.db.models import ProlificStudy, ProlificSubmission
+from natprog.prolific.payments import PayReport
+from natprog.prolific.places import open_slots
+from natprog.prolific.sync import SyncReport
+from natprog.settings import Settings
+from natprog.study import experiments
+
+
+def status(db: Session, settings: Settings, experiment_id: str) -> dict[str, Any]:
+    experiments.get(db, experiment_id)
+    study = db.get(ProlificStudy, experiment_id)
+    subs = db.scalars(
+        select(ProlificSubmission).where(ProlificSubmission.experiment_id == experiment_id)
+    ).all()
+    return {
+        "enabled": settings.prolific_enabled,
+        "currency": settings.prolific_currency,
+        "study_id": None if study is None else study.study_id,
+        "status": None if study is None else study.status,
+        "places": None if study is None else study.places,
+        "open_slots": open_slots(db, experiment_id),
+        "webhook": study is not None and study.subscription_id is not None,
+        "synced_at": None
+        if study is None or study.synced_at is None
+        else study.synced_at.isoformat(),
+        "submissions": dict(Counter(s.status for s in subs if s.status != "UNKNOWN")),
+        "excluded": sum(1 for s in subs if s.excluded),
+    }
+
+
+def sync_result(report: SyncReport) -> dict[str, Any]:
+    return {
+        "changed": report.changed,
+        "freed_sessions": report.freed,
+        "approved": report.approved,
+        "places": report.places,
+    }
+
+
+def _money(cents: int | None) -> float | None:
+    return None if cents is None else cents / 100
+
+
+def pay_report(report: PayReport) -> dict[str, Any]:
+    return {
+        "currency": report.currency,
+        "lines": [
+            {
+                "session_id": line.session_id,
+                "prolific_pid": line.prolific_pid,
+                "amount": line.amount_cents / 100,
+                "status": line.status,
+            }
+            for line in report.lines
+        ],
+        "amount": report.amount_cents / 100,
+        "fees": _money(report.fees_cents),
+        "total": _money(report.total_cents),
+        "paid_before": report.paid_before_cents / 100,
+        "bulk_ids": report.bulk_ids,
+        "paid": report.paid,
+    }

@@ -1,0 +1,478 @@
+"""A fake Prolific: the API endpoints a study uses, as documented, with faults on demand.
+
+Used by the tests in-process (`FakeProlific().start()` serves it on 127.0.0.1 in a thread) and
+by the e2e suite as a process (`python fake_prolific.py --port N --deliver`). State is in
+memory. Test-only controls live under /fake/: a participant joins, returns, completes; faults
+(429, 500, a slow answer) for the next requests; duplicated webhooks.
+
+Documented behaviour kept here: a study is created UNPUBLISHED and goes ACTIVE on PUBLISH;
+places cannot drop below the places taken; RETURNED, TIMED-OUT and REJECTED submissions give
+their place back; only AWAITING REVIEW submissions can be approved; a bulk bonus is set up
+(amount, fees, VAT, total in pence/cents), then paid, at most once; webhooks are signed with
+base64(HMAC-SHA256(secret, timestamp + body)).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import base64
+import contextlib
+import hashlib
+import hmac
+import itertools
+import json
+import secrets
+import socket
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import httpx
+import uvicorn
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse, Response
+
+TOKEN = "fake-prolific-token"
+HOLDING = {"RESERVED", "ACTIVE", "AWAITING REVIEW", "APPROVED", "SCREENED OUT"}
+PLACEHOLDERS = ("{{%PROLIFIC_PID%}}", "{{%STUDY_ID%}}", "{{%SESSION_ID%}}")
+FEE_RATE = 1 / 3  # Prolific's service fee on bonuses (VAT on top for UK accounts: 0 here)
+
+
+def _error(status: int, detail: Any) -> JSONResponse:
+    return JSONResponse({"error": {"status": status, "detail": detail}}, status_code=status)
+
+
+@dataclass
+class Fault:
+    status: int = 0  # 0: answer slowly instead (a timeout for the client)
+    delay: float = 0.0
+    path: str = "/api/"  # prefix of the paths it hits
+    method: str = ""  # any method when empty
+
+
+@dataclass
+class State:
+    studies: dict[str, dict[str, Any]] = field(default_factory=dict)
+    submissions: dict[str, dict[str, Any]] = field(default_factory=dict)
+    bulks: dict[str, dict[str, Any]] = field(default_factory=dict)
+    subscriptions: dict[str, dict[str, Any]] = field(default_factory=dict)
+    secret: str | None = None
+    faults: list[Fault] = field(default_factory=list)
+    requests: list[tuple[str, str]] = field(default_factory=list)
+    outbox: list[tuple[str, dict[str, str], bytes]] = field(default_factory=list)
+    paid_bonuses: list[tuple[str, int]] = field(default_factory=list)  # (PID, cents) actually paid
+
+
+class FakeProlific:
+    def __init__(self, *, deliver: bool = False, page_size: int = 3) -> None:
+        self.state = State()
+        self.deliver = deliver  # post webhooks at once (process mode) or queue them (outbox)
+        self.page_size = page_size
+        self.lock = threading.RLock()
+        self.ids = itertools.count(1)
+        self.app = self._build()
+        self.server: uvicorn.Server | None = None
+        self.url = ""
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _id(self, prefix: str) -> str:
+        return f"{prefix}{next(self.ids):06d}{secrets.token_hex(4)}"
+
+    def taken(self, study_id: str) -> int:
+        return sum(
+            1
+            for s in self.state.submissions.values()
+            if s["study_id"] == study_id and s["status"] in HOLDING
+        )
+
+    def _study_view(self, study: dict[str, Any]) -> dict[str, Any]:
+        return {**study, "places_taken": self.taken(study["id"])}
+
+    def _notify(self, submission: dict[str, Any], duplicate: bool = False) -> None:
+        body = json.dumps(
+            {
+                "resource_id": submission["id"],
+                "event_type": "submission.status.change",
+                "participant_id": submission["participant_id"],
+                "status": submission["status"],
+            }
+        ).encode()
+        if not self.state.secret:
+            return
+        for sub in self.state.subscriptions.values():
+            if not sub["is_enabled"] or sub["event_type"] != "submission.status.change":
+                continue
+            ts = str(int(time.time()))
+            sig = base64.b64encode(
+                hmac.new(self.state.secret.encode(), ts.encode() + body, hashlib.sha256).digest()
+            ).decode()
+            headers = {
+                "Content-Type": "application/json",
+                "X-Prolific-Request-Signature": sig,
+                "X-Prolific-Request-Timestamp": ts,
+            }
+            for _ in range(2 if duplicate else 1):
+                self.state.outbox.append((sub["target_url"], headers, body))
+        if self.deliver:  # on a thread: the target may call this fake back while it answers
+            send = lambda url, headers, body: httpx.post(url, content=body, headers=headers)  # noqa: E731
+            threading.Thread(target=self.flush, args=(send,), daemon=True).start()
+
+    def flush(self, send: Any) -> int:
+        """Deliver the queued webhooks with `send(url, headers, body)`."""
+        with self.lock:
+            items, self.state.outbox = self.state.outbox, []
+        for url, headers, body in items:
+            # the target is down: Prolific would retry later; the fake drops it
+            with contextlib.suppress(Exception):
+                send(url, headers, body)
+        return len(items)
+
+    def set_status(self, submission_id: str, status: str, duplicate: bool = False) -> dict:
+        with self.lock:
+            sub = self.state.submissions[submission_id]
+            sub["status"] = status
+            self._notify(sub, duplicate)
+            return dict(sub)
+
+    def join(self, study_id: str, participant_id: str) -> dict[str, Any]:
+        """A participant takes a place (Prolific's RESERVED → ACTIVE) and gets the study link."""
+        with self.lock:
+            study = self.state.studies[study_id]
+            if study["status"] != "ACTIVE":
+                raise ValueError(f"study is {study['status']}")
+            if self.taken(study_id) >= study["total_available_places"]:
+                raise ValueError("no places left")
+            sid = self._id("sub")
+            self.state.submissions[sid] = {
+                "id": sid,
+                "study_id": study_id,
+                "participant_id": participant_id,
+                "status": "ACTIVE",
+                "started_at": "2026-12-15T00:00:00Z",
+            }
+            url = study["external_study_url"]
+            for ph, value in zip(PLACEHOLDERS, (participant_id, study_id, sid), strict=True):
+                url = url.replace(ph, value)
+            return {"submission_id": sid, "url": url}
+
+    # -- the app ------------------------------------------------------------------------------
+    def _build(self) -> FastAPI:
+        app = FastAPI(title="fake Prolific")
+        st = self.state
+
+        @app.middleware("http")
+        async def gate(request: Request, call_next: Any) -> Response:
+            path = request.url.path
+            if path.startswith("/api/"):
+                st.requests.append((request.method, path))
+                if request.headers.get("authorization") != f"Token {TOKEN}":
+                    return _error(401, "Invalid token.")
+                fault = None
+                with self.lock:
+                    for f in st.faults:
+                        if path.startswith(f.path) and f.method in ("", request.method):
+                            fault = f
+                            st.faults.remove(f)
+                            break
+                if fault is not None:
+                    if fault.status:
+                        headers = {"Retry-After": "0"} if fault.status == 429 else {}
+                        return JSONResponse(
+                            {"error": {"detail": "injected fault"}},
+                            status_code=fault.status,
+                            headers=headers,
+                        )
+                    await asyncio.sleep(fault.delay)  # the client times out first
+            return await call_next(request)
+
+        # studies ---------------------------------------------------------------------------
+        @app.post("/api/v1/studies/")
+        async def create_study(request: Request) -> Response:
+            body = await request.json()
+            problems: dict[str, str] = {}
+            for key in ("name", "description", "external_study_url", "completion_codes"):
+                if not body.get(key):
+                    problems[key] = "This field is required."
+            for key in ("total_available_places", "reward", "estimated_completion_time"):
+                if not isinstance(body.get(key), int) or body[key] < 1:
+                    problems[key] = "A positive whole number is required."
+            url = body.get("external_study_url") or ""
+            if any(ph not in url for ph in PLACEHOLDERS):
+                problems["external_study_url"] = "must carry PROLIFIC_PID, STUDY_ID, SESSION_ID"
+            if body.get("prolific_id_option") != "url_parameters":
+                problems["prolific_id_option"] = "expected url_parameters"
+            codes = body.get("completion_codes") or []
+            if len({c.get("code") for c in codes}) != len(codes) or any(
+                not c.get("code_type") or not c.get("actions") for c in codes
+            ):
+                problems["completion_codes"] = "each code needs a code_type and actions, unique"
+            if problems:
+                return _error(400, problems)
+            with self.lock:
+                sid = self._id("study")
+                st.studies[sid] = {**body, "id": sid, "status": "UNPUBLISHED"}
+                return JSONResponse(self._study_view(st.studies[sid]), status_code=201)
+
+        def _study(study_id: str) -> dict[str, Any] | None:
+            return st.studies.get(study_id)
+
+        @app.get("/api/v1/studies/{study_id}/")
+        def get_study(study_id: str) -> Response:
+            study = _study(study_id)
+            if study is None:
+                return _error(404, "Not found.")
+            return JSONResponse(self._study_view(study))
+
+        @app.patch("/api/v1/studies/{study_id}/")
+        async def patch_study(study_id: str, request: Request) -> Response:
+            study = _study(study_id)
+            if study is None:
+                return _error(404, "Not found.")
+            body = await request.json()
+            places = body.get("total_available_places")
+            with self.lock:
+                if places is not None:
+                    if not isinstance(places, int) or places < self.taken(study_id):
+                        return _error(
+                            400,
+                            {"total_available_places": "cannot be below the places taken"},
+                        )
+                    study["total_available_places"] = places
+                return JSONResponse(self._study_view(study))
+
+        @app.post("/api/v1/studies/{study_id}/transition/")
+        async def transition_study(study_id: str, request: Request) -> Response:
+            study = _study(study_id)
+            if study is None:
+                return _error(404, "Not found.")
+            action = (await request.json()).get("action")
+            moves = {
+                "PUBLISH": ({"UNPUBLISHED"}, "ACTIVE"),
+                "PAUSE": ({"ACTIVE"}, "PAUSED"),
+                "START": ({"PAUSED"}, "ACTIVE"),
+                "STOP": ({"ACTIVE", "PAUSED"}, "AWAITING REVIEW"),
+            }
+            if action not in moves or study["status"] not in moves[action][0]:
+                return _error(400, f"cannot {action} a study that is {study['status']}")
+            study["status"] = moves[action][1]
+            return JSONResponse(self._study_view(study))
+
+        @app.get("/api/v1/studies/{study_id}/submissions/")
+        def list_submissions(study_id: str, offset: int = 0) -> Response:
+            rows = [s for s in st.submissions.values() if s["study_id"] == study_id]
+            page = rows[offset : offset + self.page_size]
+            nxt = offset + self.page_size
+            links = {
+                "next": {
+                    "href": f"/api/v1/studies/{study_id}/submissions/?offset={nxt}"
+                    if nxt < len(rows)
+                    else None
+                }
+            }
+            return JSONResponse({"results": page, "_links": links, "meta": {"count": len(rows)}})
+
+        # submissions -----------------------------------------------------------------------
+        @app.post("/api/v1/submissions/{submission_id}/transition/")
+        async def transition_submission(submission_id: str, request: Request) -> Response:
+            sub = st.submissions.get(submission_id)
+            if sub is None:
+                return _error(404, "Not found.")
+            action = (await request.json()).get("action")
+            if action not in ("APPROVE", "REJECT") or sub["status"] != "AWAITING REVIEW":
+                return _error(400, f"cannot {action} a submission that is {sub['status']}")
+            self.set_status(submission_id, "APPROVED" if action == "APPROVE" else "REJECTED")
+            return JSONResponse(st.submissions[submission_id])
+
+        @app.post("/api/v1/submissions/bulk-approve/")
+        async def bulk_approve(request: Request) -> Response:
+            body = await request.json()
+            ids = body.get("submission_ids") or []
+            with self.lock:
+                for sid in ids:
+                    sub = st.submissions.get(sid)
+                    if sub is None or sub["study_id"] != body.get("study_id"):
+                        return _error(400, f"submission {sid} is not in this study")
+                    if sub["status"] != "AWAITING REVIEW":
+                        return _error(400, f"submission {sid} is {sub['status']}")
+                for sid in ids:
+                    self.set_status(sid, "APPROVED")
+            return JSONResponse({}, status_code=200)
+
+        # bonuses ---------------------------------------------------------------------------
+        @app.post("/api/v1/submissions/bonus-payments/")
+        async def create_bonuses(request: Request) -> Response:
+            body = await request.json()
+            study_id = body.get("study_id")
+            if study_id not in st.studies:
+                return _error(400, {"study_id": "unknown study"})
+            pids = {
+                s["participant_id"] for s in st.submissions.values() if s["study_id"] == study_id
+            }
+            lines = []
+            for raw in (body.get("csv_bonuses") or "").strip().splitlines():
+                try:
+                    pid, amount = (x.strip() for x in raw.split(","))
+                    cents = round(float(amount) * 100)
+                except ValueError:
+                    return _error(400, {"csv_bonuses": f"cannot read line {raw!r}"})
+                if pid not in pids:
+                    return _error(400, {"csv_bonuses": f"{pid} took no part in this study"})
+                lines.append((pid, cents))
+            if not lines:
+                return _error(400, {"csv_bonuses": "no bonuses"})
+            amount = sum(c for _, c in lines)
+            fees = round(amount * FEE_RATE)
+            bid = self._id("bulk")
+            st.bulks[bid] = {
+                "id": bid,
+                "study": study_id,
+                "lines": lines,
+                "amount": amount,
+                "fees": fees,
+                "vat": 0,
+                "total_amount": amount + fees,
+                "paid": False,
+            }
+            view = {k: v for k, v in st.bulks[bid].items() if k not in ("lines", "paid")}
+            return JSONResponse(view, status_code=201)
+
+        @app.post("/api/v1/bulk-bonus-payments/{bulk_id}/pay/")
+        def pay_bonuses(bulk_id: str) -> Response:
+            with self.lock:
+                bulk = st.bulks.get(bulk_id)
+                if bulk is None:
+                    return _error(404, "Not found.")
+                if bulk["paid"]:
+                    return _error(400, "This bonus payment has already been paid.")
+                bulk["paid"] = True
+                st.paid_bonuses += bulk["lines"]
+            return JSONResponse({}, status_code=202)
+
+        # hooks -----------------------------------------------------------------------------
+        @app.get("/api/v1/workspaces/")
+        def workspaces() -> Response:
+            return JSONResponse({"results": [{"id": "ws-fake", "title": "My workspace"}]})
+
+        @app.get("/api/v1/hooks/secrets/")
+        def get_secrets(workspace_id: str = "") -> Response:
+            found = [] if not st.secret else [{"id": "sec1", "value": st.secret}]
+            return JSONResponse({"results": found})
+
+        @app.post("/api/v1/hooks/secrets/")
+        def create_secret() -> Response:
+            st.secret = secrets.token_urlsafe(24)
+            return JSONResponse({"id": "sec1", "value": st.secret, "workspace_id": "ws-fake"})
+
+        @app.get("/api/v1/hooks/subscriptions/")
+        def get_subscriptions(workspace_id: str = "") -> Response:
+            return JSONResponse({"results": list(st.subscriptions.values())})
+
+        @app.post("/api/v1/hooks/subscriptions/")
+        async def subscribe(request: Request) -> Response:
+            body = await request.json()
+            if not body.get("target_url") or not body.get("event_type"):
+                return _error(400, {"target_url": "required", "event_type": "required"})
+            hid = self._id("hook")
+            confirm = secrets.token_hex(8)
+            st.subscriptions[hid] = {
+                "id": hid,
+                "event_type": body["event_type"],
+                "target_url": body["target_url"],
+                "is_enabled": False,
+                "_confirm": confirm,
+            }
+            view = {k: v for k, v in st.subscriptions[hid].items() if k != "_confirm"}
+            return JSONResponse(view, status_code=201, headers={"X-Hook-Secret": confirm})
+
+        @app.post("/api/v1/hooks/subscriptions/{hook_id}/")
+        async def confirm(hook_id: str, request: Request) -> Response:
+            sub = st.subscriptions.get(hook_id)
+            if sub is None:
+                return _error(404, "Not found.")
+            if (await request.json()).get("secret") != sub["_confirm"]:
+                return _error(400, "wrong secret")
+            sub["is_enabled"] = True
+            return JSONResponse({k: v for k, v in sub.items() if k != "_confirm"})
+
+        # test controls ---------------------------------------------------------------------
+        @app.post("/fake/studies/{study_id}/join")
+        async def fake_join(study_id: str, request: Request) -> Response:
+            try:
+                return JSONResponse(self.join(study_id, (await request.json())["participant_id"]))
+            except (KeyError, ValueError) as err:
+                return _error(400, str(err))
+
+        @app.post("/fake/submissions/{submission_id}/status")
+        async def fake_status(submission_id: str, request: Request) -> Response:
+            body = await request.json()
+            if submission_id not in st.submissions:
+                return _error(404, "Not found.")
+            return JSONResponse(
+                self.set_status(submission_id, body["status"], bool(body.get("duplicate")))
+            )
+
+        @app.post("/fake/faults")
+        async def fake_faults(request: Request) -> Response:
+            body = await request.json()
+            for _ in range(int(body.get("count", 1))):
+                st.faults.append(
+                    Fault(
+                        int(body.get("status", 0)),
+                        float(body.get("delay", 0)),
+                        body.get("path", "/api/"),
+                    )
+                )
+            return JSONResponse({"faults": len(st.faults)})
+
+        @app.get("/fake/state")
+        def fake_state() -> Response:
+            return JSONResponse(
+                {
+                    "studies": [self._study_view(s) for s in st.studies.values()],
+                    "submissions": list(st.submissions.values()),
+                    "bulks": list(st.bulks.values()),
+                    "paid_bonuses": st.paid_bonuses,
+                    "subscriptions": [
+                        {k: v for k, v in s.items() if k != "_confirm"}
+                        for s in st.subscriptions.values()
+                    ],
+                }
+            )
+
+        return app
+
+    # -- serving ------------------------------------------------------------------------------
+    def start(self, port: int = 0) -> FakeProlific:
+        if port == 0:
+            with socket.socket() as s:
+                s.bind(("127.0.0.1", 0))
+                port = s.getsockname()[1]
+        config = uvicorn.Config(self.app, host="127.0.0.1", port=port, log_level="warning")
+        self.server = uvicorn.Server(config)
+        thread = threading.Thread(target=self.server.run, daemon=True)
+        thread.start()
+        deadline = time.monotonic() + 10
+        while not self.server.started:
+            if time.monotonic() > deadline:
+                raise RuntimeError("the fake Prolific did not start")
+            time.sleep(0.02)
+        self.url = f"http://127.0.0.1:{port}"
+        return self
+
+    def stop(self) -> None:
+        if self.server is not None:
+            self.server.should_exit = True
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="Serve a fake Prolific API on 127.0.0.1.")
+    parser.add_argument("--port", type=int, required=True)
+    args = parser.parse_args()
+    fake = FakeProlific(deliver=True)
+    uvicorn.run(fake.app, host="127.0.0.1", port=args.port, log_level="warning")
+
+
+if __name__ == "__main__":
+    main()
