@@ -11,7 +11,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 
-from natprog.api.routes import admin, health, participant, prolific
+from natprog.api.routes import admin, flow, health, participant, prolific
 from natprog.api.services import Services
 from natprog.jobs import JobRunner
 from natprog.settings import Settings, get_settings
@@ -68,6 +68,8 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     app.include_router(health.router)
     app.include_router(participant.router)
     app.include_router(admin.router)
+    app.include_router(flow.participant)
+    app.include_router(flow.admin)
     app.include_router(prolific.admin)
     app.include_router(prolific.hooks)
     _mount_frontend(app)

@@ -59,6 +59,9 @@ class WorkspaceBody(Body):
 
 class LaunchBody(Body):
     batches: int = Field(ge=1, le=100)
+    # A condition set of these batches' own (a subset of the experiment's); all by default.
+    conditions: list[Literal["dp", "ds", "np"]] | None = Field(default=None, max_length=3)
+    live: bool = True  # False: a draft stays a draft (to pilot it first)
 
 
 class StatusBody(Body):

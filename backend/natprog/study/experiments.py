@@ -12,8 +12,10 @@ from natprog.craftlite import generation_seed
 from natprog.db.models import Batch, Chain, Experiment, Participant, Slot, StudySession, utcnow
 from natprog.study import events
 from natprog.study.config import ExperimentConfig
-from natprog.study.errors import Conflict, NotFound
+from natprog.study.errors import Conflict, Invalid, NotFound
 
+# What the chains and slots of a batch were made from.
+CHAIN_FIELDS = ("conditions", "generations", "base_seed", "r", "goals_per_generation")
 STATUSES = ("draft", "live", "paused", "finished")
 TRANSITIONS = {
     "live": {"draft", "paused"},
@@ -48,13 +50,50 @@ def create(db: Session, config: ExperimentConfig) -> Experiment:
     return experiment
 
 
-def launch(db: Session, experiment: Experiment, batches: int) -> list[Batch]:
-    """Add `batches` batches (one chain per condition, seed-matched) and make it live."""
+def update_config(db: Session, experiment: Experiment, config: ExperimentConfig) -> Experiment:
+    """Replace the config of a draft (before launch). Once batches exist, what shaped their
+    chains (conditions, generations, seeds, goals) is fixed; texts, codes and deadlines
+    may still change until it goes live."""
+    if experiment.status != "draft":
+        raise Conflict(f"the experiment is {experiment.status}: its config can no longer change")
+    if db.scalar(select(func.count(Batch.id)).where(Batch.experiment_id == experiment.id)):
+        old = config_of(experiment)
+        for field in CHAIN_FIELDS:
+            if getattr(old, field) != getattr(config, field):
+                raise Conflict(f"batches were added: {field} can no longer change")
+    experiment.name = config.name
+    experiment.config = config.model_dump(mode="json")
+    events.log(db, experiment.id, "config_updated", {"config": experiment.config})
+    db.commit()
+    return experiment
+
+
+def launch(
+    db: Session,
+    experiment: Experiment,
+    batches: int,
+    conditions: list[str] | None = None,
+    live: bool = True,
+) -> list[Batch]:
+    """Add `batches` batches (one chain per condition, seed-matched) and make it live.
+
+    `conditions` gives these batches a condition set of their own, a subset of the
+    experiment's (the paper ran 6 batches of DP/DS/NP and 6 of DS/NP); `live=False` keeps a
+    draft a draft, so it can be piloted before anyone is recruited."""
     if experiment.status == "finished":
         raise Conflict("the experiment is finished: no batches can be added")
     if not 1 <= batches <= 100:
         raise Conflict("launch between 1 and 100 batches at a time")
     config = config_of(experiment)
+    chosen = list(config.conditions) if conditions is None else list(conditions)
+    if not chosen or len(set(chosen)) != len(chosen):
+        raise Invalid("a batch needs one or more distinct conditions")
+    outside = [c for c in chosen if c not in config.conditions]
+    if outside:
+        raise Invalid(
+            f"condition {outside[0]!r} is not one of this experiment's "
+            f"({', '.join(config.conditions)})"
+        )
     first = (
         db.scalar(select(func.max(Batch.index)).where(Batch.experiment_id == experiment.id)) or 0
     ) + 1
@@ -64,7 +103,7 @@ def launch(db: Session, experiment: Experiment, batches: int) -> list[Batch]:
         batch = Batch(experiment_id=experiment.id, index=index, created_at=now)
         db.add(batch)
         db.flush()
-        for condition in config.conditions:
+        for condition in chosen:
             chain = Chain(experiment_id=experiment.id, batch_id=batch.id, condition=condition)
             db.add(chain)
             db.flush()
@@ -80,9 +119,14 @@ def launch(db: Session, experiment: Experiment, batches: int) -> list[Batch]:
                     )
                 )
         created.append(batch)
-    if experiment.status in ("draft", "paused"):
+    if experiment.status == "paused" or (experiment.status == "draft" and live):
         experiment.status = "live"
-    events.log(db, experiment.id, "batches_launched", {"batches": [b.index for b in created]})
+    events.log(
+        db,
+        experiment.id,
+        "batches_launched",
+        {"batches": [b.index for b in created], "conditions": chosen, "live": live},
+    )
     db.commit()
     return created
 
@@ -117,7 +161,11 @@ def status_grid(db: Session, experiment: Experiment) -> dict[str, Any]:
     active = db.execute(
         select(StudySession, Participant.prolific_pid)
         .join(Participant, Participant.id == StudySession.participant_id)
-        .where(StudySession.experiment_id == experiment.id, StudySession.status == "active")
+        .where(
+            StudySession.experiment_id == experiment.id,
+            StudySession.status == "active",
+            StudySession.pilot.is_(False),
+        )
         .order_by(StudySession.id)
     ).all()
     now = utcnow()

@@ -1,0 +1,109 @@
+"""The study-flow endpoints over HTTP: decline, comprehension, pilot links, repair plans,
+config edits, batch condition sets and the participant link (SQLite and Postgres)."""
+
+from __future__ import annotations
+
+from natprog.study.config import DEFAULT_COMPREHENSION
+from tests.api.conftest import ADMIN
+
+
+def test_declining_ends_the_session_with_the_decline_code(client, experiment, participant):
+    exp = experiment(declined_code="NOPE1234")
+    p = participant(exp, "decliner")
+    response = p.post("/api/session/decline")
+    assert response.status_code == 200, response.text
+    body = response.json()
+    assert body["completion_code"] == "NOPE1234"
+    assert body["end_reason"] == "declined"
+    assert body["redirect_url"].endswith("cc=NOPE1234")
+    # the session view says the same, and the slot is free for the next person
+    view = p.state()
+    assert (view["status"], view["completion_code"]) == ("abandoned", "NOPE1234")
+    assert participant(exp, "next").entry["status"] == "session"
+    # a second decline is a clear 409, not a 500
+    assert p.post("/api/session/decline").status_code == 409
+
+
+def test_the_comprehension_check_over_http(client, experiment, participant):
+    questions = [q.model_dump() for q in DEFAULT_COMPREHENSION]
+    exp = experiment(
+        comprehension=questions, comprehension_attempts=1, screened_out_code="OUT12345"
+    )
+    p = participant(exp, "checker")
+    assert p.post("/api/session/phase", {"phase": "instructions", "agree": True}).status_code == 200
+    view = p.state()
+    assert [q["id"] for q in view["comprehension"]] == ["bonus", "craft"]
+    assert "answer" not in view["comprehension"][0]  # the answers are not given away
+    refused = p.post("/api/session/phase", {"phase": "task"})
+    assert refused.status_code == 409 and refused.json()["code"] == "comprehension"
+    bad = p.post("/api/session/comprehension", {"answers": {"bonus": "x"}})
+    assert bad.status_code == 422
+    failed = p.post("/api/session/comprehension", {"answers": {"bonus": 1, "craft": 0}})
+    assert failed.status_code == 200, failed.text
+    assert failed.json()["screened_out"] and failed.json()["completion_code"] == "OUT12345"
+    assert participant(exp, "next").entry["status"] == "session"
+
+
+def test_a_pilot_link_previews_a_draft_without_a_slot(client, participant):
+    made = client.post(
+        "/api/admin/experiments",
+        json={"name": "pilot", "conditions": ["dp", "np"], "generations": 2},
+        headers=ADMIN,
+    ).json()
+    exp = made["id"]
+    assert (
+        client.post(f"/api/admin/experiments/{exp}/pilot", json={}, headers=ADMIN).status_code
+        == 409
+    )
+    launched = client.post(
+        f"/api/admin/experiments/{exp}/launch",
+        json={"batches": 1, "conditions": ["np"], "live": False},
+        headers=ADMIN,
+    )
+    assert launched.status_code == 200 and launched.json()["status"] == "draft"
+    link = client.post(
+        f"/api/admin/experiments/{exp}/pilot", json={"condition": "np"}, headers=ADMIN
+    )
+    assert link.status_code == 201, link.text
+    data = link.json()
+    assert data["url"].endswith(f"/study/{exp}?pilot={data['token']}")
+    assert data["condition"] == "np"
+    other = client.post(
+        f"/api/admin/experiments/{exp}/pilot", json={"condition": "dp"}, headers=ADMIN
+    )
+    assert other.status_code == 409  # this batch has no DP chain
+    headers = {"Authorization": f"Bearer {data['token']}"}
+    assert client.get("/api/session", headers=headers).json()["pilot"] is True
+    grid = client.get(f"/api/admin/experiments/{exp}/grid", headers=ADMIN).json()
+    assert grid["counts"]["leased"] == 0 and grid["active"] == []
+
+
+def test_config_edit_before_launch_and_the_repair_plan(client, experiment, participant):
+    made = client.post("/api/admin/experiments", json={"name": "edit"}, headers=ADMIN).json()
+    config = {**made["config"], "consent_text": "# Consent\n\nREC 2024/17", "contact": "a@b.c"}
+    edited = client.put(f"/api/admin/experiments/{made['id']}/config", json=config, headers=ADMIN)
+    assert edited.status_code == 200, edited.text
+    assert edited.json()["config"]["contact"] == "a@b.c"
+    wrong = client.put(
+        f"/api/admin/experiments/{made['id']}/config",
+        json={**config, "comprehension_attempts": 0},
+        headers=ADMIN,
+    )
+    assert wrong.status_code == 422
+
+    exp = experiment()
+    grid = client.get(f"/api/admin/experiments/{exp}/grid", headers=ADMIN).json()
+    slot = grid["chains"][0]["slots"][0]["id"]
+    plan = client.get(f"/api/admin/slots/{slot}/repair", headers=ADMIN)
+    assert plan.status_code == 200 and plan.json()["allowed"] is False
+    assert "only a completed one" in plan.json()["explanation"]
+    assert client.get("/api/admin/slots/999999/repair", headers=ADMIN).status_code == 404
+
+
+def test_the_participant_link_and_its_warning(client, experiment):
+    exp = experiment()
+    data = client.get(f"/api/admin/experiments/{exp}/link", headers=ADMIN).json()
+    # the test app sets NATPROG_PUBLIC_URL=http://testserver, a name nobody outside can reach
+    assert data["source"] == "NATPROG_PUBLIC_URL"
+    assert data["participant_url"].startswith(f"http://testserver/study/{exp}?PROLIFIC_PID=")
+    assert "cannot reach" in data["warning"]

@@ -1,0 +1,321 @@
+"""Phase deadlines, declining consent, the comprehension check, pilots, batch condition sets,
+chain repair and closed links — on SQLite and on Postgres.
+
+Time is moved by setting a session's stored times back, as if the minutes had passed.
+"""
+
+from __future__ import annotations
+
+from datetime import timedelta
+
+import pytest
+from sqlalchemy import select
+
+from natprog.db import make_engine, session_factory
+from natprog.db.models import Chain, Event, LibraryEntry, Slot, StudySession
+from natprog.study import assignment, experiments, pilot, sessions, slots
+from natprog.study.config import DEFAULT_COMPREHENSION, ExperimentConfig
+from natprog.study.errors import Conflict, Invalid
+from tests.dbs import backends, clear, fresh_database
+
+CODES = dict(
+    completion_code="DONE0001",
+    no_place_code="FULL0001",
+    declined_code="DECL0001",
+    timed_out_code="TIME0001",
+    screened_out_code="SCRN0001",
+)
+
+
+@pytest.fixture(scope="module", params=backends())
+def database(request, tmp_path_factory):
+    yield from fresh_database(request.param, tmp_path_factory.mktemp(request.param))
+
+
+@pytest.fixture
+def factory(database):
+    clear(database)
+    engine = make_engine(database)
+    yield session_factory(engine)
+    engine.dispose()
+
+
+def _experiment(db, batches: int = 1, **config):
+    experiment = experiments.create(
+        db, ExperimentConfig(**{"conditions": ["dp"], "generations": 2, **CODES, **config})
+    )
+    experiments.launch(db, experiment, batches)
+    return experiment
+
+
+def _enter(db, experiment, pid: str) -> StudySession:
+    entry = assignment.enter(db, experiment.id, pid, "study", f"s-{pid}")
+    assert entry.kind == "session", entry
+    return sessions.by_token(db, entry.token)
+
+
+def _back(db, session: StudySession, minutes: float, *fields: str) -> None:
+    """Move the session's stored times `minutes` into the past."""
+    for name in fields:
+        setattr(session, name, getattr(session, name) - timedelta(minutes=minutes))
+    db.commit()
+
+
+def _slot(db, session: StudySession) -> Slot:
+    slot = db.get(Slot, session.slot_id)
+    db.refresh(slot)
+    return slot
+
+
+def _abandoned_reasons(db, session: StudySession) -> list[dict]:
+    return [
+        e.payload
+        for e in db.scalars(
+            select(Event).where(Event.session_id == session.id, Event.kind == "session_abandoned")
+        )
+    ]
+
+
+def test_a_heartbeat_never_holds_consent_past_its_deadline(factory) -> None:
+    with factory() as db:
+        experiment = _experiment(db)
+        s = _enter(db, experiment, "p1")
+        sessions.heartbeat(db, s)  # in time: fine
+        _back(db, s, 11, "created_at")  # 11 min on the consent page (deadline 10)
+        s.last_seen_at = s.last_seen_at  # the tab's heartbeats kept it "seen"
+        with pytest.raises(Conflict):
+            sessions.heartbeat(db, s)
+        assert (s.status, s.end_reason) == ("abandoned", "timed_out")
+        assert _slot(db, s).status == "open"
+        view = sessions.view(db, s)
+        assert view["completion_code"] == "TIME0001"
+        assert _abandoned_reasons(db, s) == [
+            {"reason": "deadline passed: consent", "end_reason": "timed_out"}
+        ]
+        # the freed slot goes to the next person
+        assert _enter(db, experiment, "p2").slot_id == s.slot_id
+
+
+def test_the_sweeper_ends_a_task_past_length_and_grace_and_discards_its_additions(factory):
+    with factory() as db:
+        experiment = _experiment(db, session_minutes=10, grace_minutes=2)
+        s = _enter(db, experiment, "p1")
+        sessions.advance(db, s, "instructions", agree=True)
+        sessions.advance(db, s, "task")
+        sessions.dp_teach(db, s, "two", ["input wood", "input wood"])
+        _back(db, s, 11, "task_started_at", "task_ends_at", "created_at")
+        assert sessions.expire_leases(db) == 0  # 11 min < 10 + 2: still in its grace
+        _back(db, s, 1.5, "task_started_at", "task_ends_at", "created_at")
+        sessions.touch(s)  # active just now: inactivity is not why it ends
+        db.commit()
+        assert sessions.expire_leases(db) == 1
+        db.refresh(s)
+        assert (s.status, s.end_reason) == ("abandoned", "timed_out")
+        assert _slot(db, s).status == "open"
+        statuses = db.scalars(select(LibraryEntry.status).where(LibraryEntry.session_id == s.id))
+        assert list(statuses) == ["discarded"]
+        assert _abandoned_reasons(db, s)[0]["reason"] == "deadline passed: task"
+
+
+def test_the_questionnaire_deadline_counts_from_its_start(factory) -> None:
+    with factory() as db:
+        experiment = _experiment(db, questionnaire_minutes=5, max_minutes=120)
+        s = _enter(db, experiment, "p1")
+        sessions.advance(db, s, "instructions", agree=True)
+        sessions.advance(db, s, "task")
+        sessions.advance(db, s, "questionnaire")
+        _back(db, s, 30, "created_at", "task_started_at", "task_ends_at")
+        assert sessions.expire_leases(db) == 0  # the task's own time does not count here
+        _back(db, s, 6, "phase_started_at")
+        with pytest.raises(Conflict):
+            sessions.finish(db, s, {})
+        assert s.status == "abandoned" and _slot(db, s).status == "open"
+
+
+def test_the_absolute_deadline_caps_every_phase(factory) -> None:
+    with factory() as db:
+        experiment = _experiment(db, max_minutes=12, session_minutes=10, grace_minutes=5)
+        s = _enter(db, experiment, "p1")
+        sessions.advance(db, s, "instructions", agree=True)
+        sessions.advance(db, s, "task")
+        view = sessions.view(db, s)
+        assert view["deadline_phase"] == "absolute"
+        _back(db, s, 12.5, "created_at")
+        assert sessions.expire_leases(db) == 1
+        db.refresh(s)
+        assert s.end_reason == "timed_out"
+
+
+def test_declining_consent_frees_the_slot_at_once_with_its_own_code(factory) -> None:
+    with factory() as db:
+        experiment = _experiment(db)
+        s = _enter(db, experiment, "p1")
+        sessions.decline(db, s)
+        assert (s.status, s.end_reason) == ("abandoned", "declined")
+        assert _slot(db, s).status == "open"
+        view = sessions.view(db, s)
+        assert view["completion_code"] == "DECL0001"
+        assert view["redirect_url"].endswith("cc=DECL0001")
+        # coming back with the same link shows the decline code again, not a new place
+        again = assignment.enter(db, experiment.id, "p1", "study", "s-p1")
+        assert (again.kind, again.completion_code) == ("expired", "DECL0001")
+        assert _enter(db, experiment, "p2").slot_id == s.slot_id
+
+
+def test_declining_is_refused_once_the_task_has_started(factory) -> None:
+    with factory() as db:
+        s = _enter(db, _experiment(db), "p1")
+        sessions.advance(db, s, "instructions", agree=True)
+        sessions.advance(db, s, "task")
+        with pytest.raises(Conflict):
+            sessions.decline(db, s)
+        assert s.status == "active"
+
+
+def test_the_comprehension_check_gates_the_task_and_screens_out_after_the_last_attempt(
+    factory,
+) -> None:
+    with factory() as db:
+        experiment = _experiment(db, comprehension=[q.model_dump() for q in DEFAULT_COMPREHENSION])
+        s = _enter(db, experiment, "p1")
+        sessions.advance(db, s, "instructions", agree=True)
+        with pytest.raises(Conflict):
+            sessions.advance(db, s, "task")  # not answered yet
+        with pytest.raises(Invalid):
+            sessions.check_comprehension(db, s, {"bonus": 0})  # one question unanswered
+        with pytest.raises(Invalid):
+            sessions.check_comprehension(db, s, {"bonus": 0, "craft": 9})  # no option 9
+        first = sessions.check_comprehension(db, s, {"bonus": 1, "craft": 0})
+        assert first == {
+            "passed": False,
+            "wrong": ["bonus"],
+            "attempts_left": 1,
+            "screened_out": False,
+        }
+        second = sessions.check_comprehension(db, s, {"bonus": 2, "craft": 1})
+        assert second["screened_out"] and second["attempts_left"] == 0
+        assert (s.status, s.end_reason) == ("abandoned", "screened_out")
+        assert sessions.view(db, s)["completion_code"] == "SCRN0001"
+        assert _slot(db, s).status == "open"
+        attempts = db.scalars(
+            select(Event.payload).where(Event.session_id == s.id, Event.kind == "comprehension")
+        ).all()
+        assert [a["passed"] for a in attempts] == [False, False]
+
+        passer = _enter(db, experiment, "p2")
+        assert passer.slot_id == s.slot_id  # the slot went to the next person
+        sessions.advance(db, passer, "instructions", agree=True)
+        result = sessions.check_comprehension(db, passer, {"bonus": 0, "craft": 0})
+        assert result["passed"]
+        sessions.advance(db, passer, "task")
+        assert passer.phase == "task"
+
+
+def test_a_pilot_walks_the_flow_without_a_slot_or_library_additions(factory) -> None:
+    with factory() as db:
+        experiment = experiments.create(
+            db, ExperimentConfig(conditions=["dp"], generations=2, **CODES)
+        )
+        with pytest.raises(Conflict):
+            pilot.start(db, experiment, None)  # no chain to play yet
+        experiments.launch(db, experiment, 1, live=False)
+        assert experiment.status == "draft"
+        preview = pilot.start(db, experiment, "dp").session
+        assert preview.pilot and preview.generation == 1
+        assert _slot(db, preview).status == "open"  # no lease taken
+        sessions.advance(db, preview, "instructions", agree=True)
+        sessions.advance(db, preview, "task")
+        sessions.dp_teach(db, preview, "two", ["input wood", "input wood"])
+        sessions.advance(db, preview, "questionnaire")
+        done = sessions.finish(db, preview, {})
+        assert done["completion_code"] == "DONE0001" and done["pilot"] is True
+        assert _slot(db, preview).status == "open"  # still the first real participant's
+        statuses = db.scalars(
+            select(LibraryEntry.status).where(LibraryEntry.session_id == preview.id)
+        ).all()
+        assert statuses == ["discarded"]
+        experiments.set_status(db, experiment, "live")
+        real = _enter(db, experiment, "p1")
+        assert real.generation == 1 and real.slot_id == preview.slot_id
+        grid = experiments.status_grid(db, experiment)
+        assert [a["session_id"] for a in grid["active"]] == [real.id]
+
+
+def test_batches_can_have_their_own_condition_sets(factory) -> None:
+    with factory() as db:
+        experiment = experiments.create(
+            db, ExperimentConfig(conditions=["dp", "ds", "np"], generations=1, **CODES)
+        )
+        experiments.launch(db, experiment, 2)
+        experiments.launch(db, experiment, 2, conditions=["ds", "np"])
+        with pytest.raises(Invalid):
+            experiments.launch(db, experiment, 1, conditions=["dp", "dp"])
+        chains = db.execute(
+            select(Chain.batch_id, Chain.condition).where(Chain.experiment_id == experiment.id)
+        ).all()
+        per_batch: dict[int, list[str]] = {}
+        for batch, condition in chains:
+            per_batch.setdefault(batch, []).append(condition)
+        assert sorted(sorted(c) for c in per_batch.values()) == [
+            ["dp", "ds", "np"],
+            ["dp", "ds", "np"],
+            ["ds", "np"],
+            ["ds", "np"],
+        ]
+
+
+def test_a_rejected_latest_generation_leaves_the_library_and_reopens(factory) -> None:
+    with factory() as db:
+        experiment = _experiment(db, generations=3)
+        s = _enter(db, experiment, "p1")
+        sessions.advance(db, s, "instructions", agree=True)
+        sessions.advance(db, s, "task")
+        sessions.dp_teach(db, s, "two", ["input wood", "input wood"])
+        sessions.advance(db, s, "questionnaire")
+        sessions.finish(db, s, {})
+        nxt = _enter(db, experiment, "p2")
+        assert nxt.generation == 2
+        plan = slots.repair_plan(db, s.slot_id)
+        assert not plan["allowed"] and "Generation 2" in plan["explanation"]
+        with pytest.raises(Conflict):
+            slots.reopen(db, s.slot_id)
+        sessions.decline(db, nxt)  # generation 2 is free again
+        plan = slots.repair_plan(db, s.slot_id)
+        assert plan["allowed"] and plan["additions"] == 1
+        assert "1 library addition(s) are withdrawn" in plan["explanation"]
+        slots.reopen(db, s.slot_id)
+        db.refresh(s)
+        assert (s.status, s.end_reason) == ("abandoned", "rejected")
+        assert _slot(db, s).status == "open"
+        assert db.scalars(
+            select(LibraryEntry.status).where(LibraryEntry.session_id == s.id)
+        ).all() == ["discarded"]
+        assert _enter(db, experiment, "p3").generation == 1
+
+
+@pytest.mark.parametrize(("status", "words"), [("draft", "not opened"), ("finished", "closed")])
+def test_a_link_to_a_draft_or_closed_study_says_so_without_a_code(factory, status, words):
+    with factory() as db:
+        experiment = experiments.create(db, ExperimentConfig(conditions=["dp"], **CODES))
+        if status == "finished":
+            experiments.launch(db, experiment, 1)
+            experiments.set_status(db, experiment, "finished")
+        entry = assignment.enter(db, experiment.id, "p1", "study", "s-p1")
+        assert entry.kind == "no_place" and entry.completion_code is None
+        assert words in entry.message
+
+
+def test_config_edits_before_launch_only(factory) -> None:
+    with factory() as db:
+        experiment = experiments.create(db, ExperimentConfig(conditions=["dp"], **CODES))
+        config = experiments.config_of(experiment).model_copy(
+            update={"consent_text": "# Hello\n\nEthics: X", "ethics_reference": "REC-1"}
+        )
+        experiments.update_config(db, experiment, config)
+        assert experiments.config_of(experiment).ethics_reference == "REC-1"
+        experiments.launch(db, experiment, 1, live=False)
+        with pytest.raises(Conflict):
+            experiments.update_config(db, experiment, config.model_copy(update={"generations": 3}))
+        experiments.set_status(db, experiment, "live")
+        with pytest.raises(Conflict):
+            experiments.update_config(db, experiment, config)
