@@ -12,16 +12,14 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.orm import sessionmaker
 
 from natprog.db import make_engine, session_factory
+from natprog.db.leader import Leadership
 from natprog.db.models import PlannerJob, StudySession, utcnow
 from natprog.jobs import JobRunner, LocalProcessRunner
 from natprog.settings import Settings
-from natprog.study import search_jobs, sessions
+from natprog.study import job_holders, search_jobs, sessions
 
 log = logging.getLogger("natprog.api")
 WATCH_SECONDS = 0.05  # how often cancel requests made through any API process are noticed
-# A job still unfinished this long after submission has lost its worker (the solver limit
-# is at most 300 s, and a worker past its limit is killed).
-LOST_JOB_SECONDS = 330.0
 
 
 class Services:
@@ -43,6 +41,8 @@ class Services:
         )
         self.admin_token = settings.resolved_admin_token()
         self.runner: JobRunner = runner or LocalProcessRunner(workers=settings.workers)
+        # Periodic tasks that must run once across API processes run only in the leader.
+        self.leader = Leadership(self.engine)
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
 
@@ -55,11 +55,16 @@ class Services:
                 lost = search_jobs.fail_lost(db)
             if lost:
                 log.warning("marked %d jobs of a previous run as lost", lost)
+        elif self.leader.held():
+            with self.sessions() as db:
+                lost = job_holders.fail_orphans(db, job_holders.STALE)
+            if lost:
+                log.warning("marked %d jobs of stopped processes as lost", lost)
         self.runner.start(
             search_jobs.make_callback(self.sessions),
             on_start=search_jobs.make_start_callback(self.sessions),
         )
-        for target in (self._sweep_loop, self._watch_loop):
+        for target in (self._sweep_loop, self._watch_loop, self._holder_loop):
             thread = threading.Thread(target=target, name=target.__name__, daemon=True)
             thread.start()
             self._threads.append(thread)
@@ -73,6 +78,7 @@ class Services:
         for thread in self._threads:
             thread.join(timeout=5)
         self.runner.shutdown()
+        self.leader.release()
         self.engine.dispose()
         self.read_engine.dispose()
 
@@ -94,14 +100,29 @@ class Services:
     # -- background loops -----------------------------------------------------------------
     def _sweep_loop(self) -> None:
         while not self._stop.wait(self.settings.sweep_seconds):
+            if not self.leader.held():
+                continue
             try:
                 with self.sessions() as db:
                     n = sessions.expire_leases(db)
-                    search_jobs.fail_lost(db, older_than=LOST_JOB_SECONDS)
                 if n:
                     log.info("expired %d leases", n)
             except Exception:
                 log.exception("lease sweep failed")
+
+    def _holder_loop(self) -> None:
+        """Keep this process's jobs alive in the database, and (in the leader) fail the jobs
+        of processes that have stopped, so their participants can search again."""
+        while not self._stop.wait(job_holders.HEARTBEAT):
+            try:
+                with self.sessions() as db:
+                    job_holders.beat(db, self.runner.holder, self.runner.active())
+                    if self.leader.held():
+                        n = job_holders.fail_orphans(db, job_holders.STALE)
+                        if n:
+                            log.warning("marked %d jobs of stopped processes as lost", n)
+            except Exception:
+                log.exception("job heartbeat failed")
 
     def _watch_loop(self) -> None:
         """Relay cancel requests made through any API process, and time running out, to the

@@ -208,7 +208,7 @@ class PlannerJob(Base):
     experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
     session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id"), index=True)
     status: Mapped[str] = mapped_column(
-        String(16)
+        String(16), index=True
     )  # queued|running|solved|failed|timeout|cancelled|error
     goal: Mapped[str] = mapped_column(String(32))
     hint: Mapped[str] = mapped_column(Text)
@@ -221,6 +221,11 @@ class PlannerJob(Base):
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     seconds: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # Who holds the job (an API process for the local pool, "rq:queued" while it waits in the
+    # Redis queue, the RQ worker running it) and when that holder last said it was alive: an
+    # active job whose heartbeat is stale has lost its holder and is failed by the sweep.
+    owner: Mapped[str | None] = mapped_column(String(128), nullable=True)
+    heartbeat_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
 
 
 class ProlificStudy(Base):

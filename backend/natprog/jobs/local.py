@@ -48,7 +48,7 @@ from typing import Any
 import psutil
 
 from natprog.jobs import worker as worker_module
-from natprog.jobs.runner import JobOutcome, PlanRequest
+from natprog.jobs.runner import JobOutcome, PlanRequest, process_name
 from natprog.jobs.worker import CancelFlag, is_seconds
 
 GRACE = 5.0
@@ -125,9 +125,11 @@ class LocalProcessRunner:
         grace: float = GRACE,
         cancel_grace: float = CANCEL_GRACE,
         poll: float = POLL,
+        holder: str | None = None,
     ) -> None:
         if workers < 1:
             raise ValueError("a runner needs at least one worker")
+        self.holder = holder or process_name("api")
         self._n = workers
         self._grace = grace
         self._cancel_grace = cancel_grace

@@ -8,6 +8,9 @@ a network later.
 
 from __future__ import annotations
 
+import os
+import secrets
+import socket
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -15,6 +18,12 @@ from typing import Any, Protocol, runtime_checkable
 # "solved", "failed", "timeout" and "cancelled" are the search's own verdicts; "error" means
 # no verdict: the request was invalid, the planner raised, or the worker died.
 STATUSES: tuple[str, ...] = ("solved", "failed", "timeout", "cancelled", "error")
+
+
+def process_name(kind: str) -> str:
+    """A name for this process that no other (or later) process shares, recorded as the
+    holder of its jobs: the random suffix tells apart a restarted container with the same pid."""
+    return f"{kind}:{socket.gethostname()}:{os.getpid()}:{secrets.token_hex(3)}"
 
 
 @dataclass(frozen=True)
@@ -64,7 +73,12 @@ class JobRunner(Protocol):
     `on_done` is called once per submitted job (whatever happens to it, shutdown included),
     from a thread of the runner and never while the runner holds a lock, so it may block
     briefly (write to a database) or call back into the runner.
+
+    `holder` names who holds a job just submitted (recorded as the job's owner, whose
+    heartbeat keeps it alive): this process for a local pool, the queue for a distributed one.
     """
+
+    holder: str
 
     def start(self, on_done: Callable[[JobOutcome], None]) -> None: ...
 

@@ -19,7 +19,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from natprog.craftlite import ExecutionError, State, parse_action, require_craftable, run
 from natprog.db.models import PlannerJob, StudySession, utcnow
 from natprog.jobs import JobOutcome, JobRunner, PlanRequest
-from natprog.study import events, library_store
+from natprog.study import events, job_holders, library_store
 from natprog.study.errors import Conflict, Invalid, NotFound
 from natprog.study.sessions import (
     ACTIVE_JOB,
@@ -76,6 +76,8 @@ def submit(
         system=session.condition,
         proposer=config.proposer if scores is not None or config.proposer == "naive" else "naive",
         created_at=utcnow(),
+        owner=getattr(runner, "holder", None),
+        heartbeat_at=utcnow(),
     )
     db.add(job)
     events.log(
@@ -140,6 +142,8 @@ def get(db: Session, session: StudySession, job_id: str) -> dict[str, Any]:
 
 
 def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -> dict[str, Any]:
+    """Ask for a job to stop. A job whose holder is gone (its heartbeat is stale) is finished
+    at once: nobody else would ever finish it."""
     job = _job(db, session, job_id)
     if job.status in ACTIVE_JOB and not job.cancel_requested:
         job.cancel_requested = True
@@ -147,6 +151,8 @@ def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -
         events.log(db, session.experiment_id, "job_cancel_requested", {"job_id": job.id}, session)
         db.commit()
         runner.cancel(job.id)
+    if job_holders.is_orphan(job, job_holders.STALE):
+        job_holders.finish(db, job, "cancelled", "cancelled: the process running it had stopped")
     return view(job)
 
 

@@ -26,6 +26,13 @@ from natprog.craftlite import (
 from natprog.jobs import JobOutcome, LocalProcessRunner, PlanRequest
 from natprog.planning.search import solve
 from natprog.systems import DSLibrary
+from tests.api.conftest import (  # noqa: F401 -- the study server's fixtures, for API tests here
+    client,
+    database_url,
+    experiment,
+    participant,
+    server,
+)
 from tests.libraries import explosive_library, taught_library
 
 TAUGHT_BOOK = book(1, 0.5)

@@ -1,0 +1,89 @@
+"""Who holds each unfinished planner job, and failing the jobs whose holder has died.
+
+Every queued or running job names its holder (`PlannerJob.owner`) — the API process whose
+local pool runs it, "rq:queued" while it waits in the Redis queue, or the RQ worker running
+it — and the holder refreshes the job's `heartbeat_at` every `HEARTBEAT` seconds. A job whose
+heartbeat is older than the stale limit has lost its holder (a process killed outright leaves
+no other trace): the sweep fails it, so its participant sees an error and may search again
+within seconds rather than being refused for the full solver limit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from datetime import datetime, timedelta
+
+from sqlalchemy import or_, select, update
+from sqlalchemy.orm import Session
+
+from natprog.db.models import PlannerJob, StudySession, utcnow
+from natprog.study import events
+from natprog.study.sessions import ACTIVE_JOB
+
+QUEUED_HOLDER = "rq:queued"
+# A holder beats every HEARTBEAT seconds; one silent for STALE seconds is presumed dead. With
+# the sweep also every HEARTBEAT seconds, a dead holder's jobs end within STALE + 2 HEARTBEAT.
+HEARTBEAT = 1.0
+STALE = 4.0
+LOST = "the search was lost: the process running it stopped"
+
+
+def beat(db: Session, owner: str, job_ids: Iterable[str] | None = None) -> int:
+    """Refresh the heartbeat of `owner`'s unfinished jobs (only `job_ids`, if given)."""
+    query = update(PlannerJob).where(PlannerJob.owner == owner, PlannerJob.status.in_(ACTIVE_JOB))
+    if job_ids is not None:
+        ids = list(job_ids)
+        if not ids:
+            return 0
+        query = query.where(PlannerJob.id.in_(ids))
+    n = db.execute(query.values(heartbeat_at=utcnow())).rowcount
+    db.commit()
+    return n
+
+
+def is_orphan(job: PlannerJob, stale: float, now: datetime | None = None) -> bool:
+    """An unfinished job whose holder has not been heard of for `stale` seconds."""
+    if job.status not in ACTIVE_JOB:
+        return False
+    seen = job.heartbeat_at or job.created_at
+    return seen < (now or utcnow()) - timedelta(seconds=stale)
+
+
+def finish(db: Session, job: PlannerJob, status: str, error: str) -> bool:
+    """End an unfinished job without its holder, once: a conditional update, so that two
+    processes (or the holder's own late outcome) cannot both end it. Commits."""
+    now = utcnow()
+    won = db.execute(
+        update(PlannerJob)
+        .where(PlannerJob.id == job.id, PlannerJob.status.in_(ACTIVE_JOB))
+        .values(status=status, error=error, finished_at=now)
+    ).rowcount
+    if won:
+        session = db.get(StudySession, job.session_id)
+        events.log(
+            db,
+            job.experiment_id,
+            "job_finished",
+            {"job_id": job.id, "status": status, "error": error},
+            session,
+        )
+    db.commit()
+    db.refresh(job)
+    return bool(won)
+
+
+def fail_orphans(db: Session, stale: float) -> int:
+    """Fail every unfinished job whose heartbeat is older than `stale` seconds."""
+    cutoff = utcnow() - timedelta(seconds=stale)
+    candidates = list(
+        db.scalars(
+            select(PlannerJob).where(
+                PlannerJob.status.in_(ACTIVE_JOB),
+                or_(
+                    PlannerJob.heartbeat_at < cutoff,
+                    PlannerJob.heartbeat_at.is_(None) & (PlannerJob.created_at < cutoff),
+                ),
+            )
+        )
+    )
+    return sum(finish(db, job, "error", LOST) for job in candidates)

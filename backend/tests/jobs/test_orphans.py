@@ -1,0 +1,94 @@
+"""Issue 8 #6: the jobs of a dead API process are failed within 10 s, and cancelling one
+finishes it at once (before: "running" for 330 s, every new submit refused with 409).
+
+The dead process is played by a job row as one leaves behind: held by another process whose
+heartbeat stopped a few seconds ago. The server under test is the real app (its sweep, its
+cancel route) on SQLite and Postgres.
+"""
+
+from __future__ import annotations
+
+import secrets
+import time
+from datetime import timedelta
+
+from natprog.db import make_engine, session_factory
+from natprog.db.models import PlannerJob, StudySession, utcnow
+from natprog.study import job_holders
+from tests.jobs.conftest import long
+
+DEAD = "api:elsewhere:4242:dead00"
+
+
+def orphan(database_url: str, session_id: int, silent_for: float = 1.0) -> str:
+    """A running job of a process killed `silent_for` seconds ago (its last heartbeat)."""
+    engine = make_engine(database_url)
+    with session_factory(engine)() as db:
+        session = db.get(StudySession, session_id)
+        assert session is not None
+        job = PlannerJob(
+            id=secrets.token_hex(8),
+            experiment_id=session.experiment_id,
+            session_id=session.id,
+            status="running",
+            goal="bread",
+            hint="craft bread",
+            system="np",
+            proposer="naive",
+            created_at=utcnow() - timedelta(seconds=silent_for),
+            started_at=utcnow() - timedelta(seconds=silent_for),
+            owner=DEAD,
+            heartbeat_at=utcnow() - timedelta(seconds=silent_for),
+        )
+        db.add(job)
+        db.commit()
+        job_id = job.id
+    engine.dispose()
+    return job_id
+
+
+def test_a_dead_processs_job_fails_within_10_s_and_a_new_search_starts(
+    database_url, experiment, participant
+) -> None:
+    p = participant(experiment(), "orphaned")
+    p.start_task()
+    job_id = orphan(database_url, p.entry["session_id"])
+    refused = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})
+    assert refused.status_code == 409  # the orphan still counts as the participant's search
+    t0 = time.monotonic()
+    while p.get(f"/api/session/jobs/{job_id}").json()["status"] == "running":
+        assert time.monotonic() - t0 < 10.0, "the dead process's job was not failed in 10 s"
+        time.sleep(0.1)
+    job = p.get(f"/api/session/jobs/{job_id}").json()
+    assert job["status"] == "error" and job["error"] == job_holders.LOST
+    again = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})
+    assert again.status_code == 202, again.text
+    assert p.wait_job(again.json()["id"])["status"] in ("solved", "failed")
+
+
+def test_cancelling_an_orphan_finishes_it_at_once(database_url, experiment, participant) -> None:
+    p = participant(experiment(), "cancel-orphan")
+    p.start_task()
+    job_id = orphan(database_url, p.entry["session_id"], silent_for=job_holders.STALE + 1)
+    response = p.post(f"/api/session/jobs/{job_id}/cancel")
+    assert response.status_code == 200
+    assert response.json()["status"] == "cancelled"
+    assert p.get(f"/api/session/jobs/{job_id}").json()["status"] == "cancelled"
+
+
+def test_a_live_processs_jobs_are_kept_alive(server, database_url, experiment, participant) -> None:
+    """The heartbeat: a search running longer than the stale limit is not failed."""
+    p = participant(experiment(), "long-search")
+    p.start_task()
+    runner = server.app.state.services.runner
+    job_id = orphan(database_url, p.entry["session_id"], silent_for=0.0)
+    engine = make_engine(database_url)
+    with session_factory(engine)() as db:
+        db.get(PlannerJob, job_id).owner = runner.holder
+        db.commit()
+    engine.dispose()
+    runner.submit(long(job_id))  # a search that runs far longer than this test
+    time.sleep(job_holders.STALE + 2 * job_holders.HEARTBEAT + 0.5)
+    assert p.get(f"/api/session/jobs/{job_id}").json()["status"] == "running"
+    assert p.post(f"/api/session/jobs/{job_id}/cancel").status_code == 200
+    assert p.wait_job(job_id)["status"] == "cancelled"
