@@ -40,6 +40,9 @@ UI_EVENTS = frozenset(
         "page_visible",
         "page_hidden",
         "window_resize",
+        # Run / Teach pressed but refused in the browser (no program, an incomplete one).
+        "run_refused",
+        "teach_refused",
     }
 )
 ACTIVE_JOB = ("queued", "running")

@@ -107,6 +107,8 @@ export interface SessionView {
   submissions: number;
   questions: Question[];
   bonus_per_goal: number;
+  /** The planner's time limit for one search, in seconds. */
+  solver_timeout?: number;
   workspace: Record<string, unknown> | null;
   workspace_rev: number;
   completion_code?: string;
@@ -193,6 +195,8 @@ export type UiEventKind =
   | 'goal_suggestion_rejected'
   | 'page_visible'
   | 'page_hidden'
-  | 'window_resize';
+  | 'window_resize'
+  | 'run_refused'
+  | 'teach_refused';
 
 export type Answers = Record<string, number | string>;

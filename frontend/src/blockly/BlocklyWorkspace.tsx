@@ -3,30 +3,29 @@
 import { forwardRef, useEffect, useImperativeHandle, useRef } from 'react';
 import * as Blockly from 'blockly/core';
 import type { Mode } from '../api/types';
-import { registerBlocks, setMacroNames, startingWorkspace, toolboxFor } from './blocks';
+import { setMacroNames } from './macroOptions';
+import { registerBlocks } from './register';
+import { startingWorkspace, toolboxFor } from './toolboxes';
 import { BLOCK, type SerializedWorkspace } from './program';
 
 /** Where Blockly's sprites, cursors and sounds are served from (copied by scripts/copy-blockly-media.mjs). */
 export const BLOCKLY_MEDIA = '/blockly-media/';
 
-let theme: Blockly.Theme | null = null;
-function craftTheme(): Blockly.Theme {
-  theme ??= Blockly.Theme.defineTheme('craftlite', {
-    name: 'craftlite',
-    base: Blockly.Themes.Classic,
-    fontStyle: { family: 'system-ui, -apple-system, "Segoe UI", Roboto, Arial, sans-serif', weight: '600', size: 12 },
-    componentStyles: {
-      workspaceBackgroundColour: '#f7f8fa',
-      flyoutBackgroundColour: '#e8ecf1',
-      flyoutForegroundColour: '#3b4250',
-      flyoutOpacity: 1,
-      scrollbarColour: '#b8c0cc',
-      insertionMarkerColour: '#1f2430',
-      insertionMarkerOpacity: 0.3,
-    },
-  });
-  return theme;
-}
+/** The workspace's look: defined once, when the module loads. */
+const CRAFT_THEME: Blockly.Theme = Blockly.Theme.defineTheme('craftlite', {
+  name: 'craftlite',
+  base: Blockly.Themes.Classic,
+  fontStyle: { family: 'system-ui, -apple-system, "Segoe UI", Roboto, Arial, sans-serif', weight: '600', size: 12 },
+  componentStyles: {
+    workspaceBackgroundColour: '#f7f8fa',
+    flyoutBackgroundColour: '#e8ecf1',
+    flyoutForegroundColour: '#3b4250',
+    flyoutOpacity: 1,
+    scrollbarColour: '#b8c0cc',
+    insertionMarkerColour: '#1f2430',
+    insertionMarkerOpacity: 0.3,
+  },
+});
 
 /** data-testid of the fields that end-to-end tests need to find, by block type and field. */
 const FIELD_TEST_IDS: Record<string, Record<string, string>> = {
@@ -123,14 +122,13 @@ export const BlocklyWorkspace = forwardRef<BlocklyWorkspaceHandle, Props>(functi
 
   useEffect(() => {
     registerBlocks();
-    if (macroNames) setMacroNames(macroNames);
     const div = host.current;
     if (!div) return;
     const workspace = Blockly.inject(div, {
-      toolbox: toolbox && !readOnly ? toolboxFor(mode) : undefined,
+      toolbox: toolbox && !readOnly ? toolboxFor(mode, macroNames ?? []) : undefined,
       media: BLOCKLY_MEDIA,
       renderer: 'thrasos',
-      theme: craftTheme(),
+      theme: CRAFT_THEME,
       readOnly,
       trashcan: !readOnly,
       sounds: false,
@@ -139,6 +137,7 @@ export const BlocklyWorkspace = forwardRef<BlocklyWorkspaceHandle, Props>(functi
       grid: { spacing: 24, length: 2, colour: '#dde2e8', snap: false },
     });
     ws.current = workspace;
+    setMacroNames(workspace, macroNames ?? []);
     load(initial);
 
     const listener = (e: Blockly.Events.Abstract) => {
@@ -194,7 +193,7 @@ export const BlocklyWorkspace = forwardRef<BlocklyWorkspaceHandle, Props>(functi
   const macroKey = (macroNames ?? []).join('\u0000');
   useEffect(() => {
     if (!macroNames || !ws.current) return;
-    setMacroNames(macroNames);
+    setMacroNames(ws.current, macroNames);
     if (toolbox && !readOnly && mode === 'dp') ws.current.updateToolbox(toolboxFor(mode, macroNames));
     // eslint-disable-next-line react-hooks/exhaustive-deps
   }, [macroKey]);

@@ -2,7 +2,10 @@
 // workspace serialise to what the translator reads.
 import { describe, expect, it } from 'vitest';
 import * as Blockly from 'blockly/core';
-import { registerBlocks, setMacroNames, startingWorkspace, toolboxFor, GOAL_OPTIONS, INPUT_ITEM_OPTIONS } from './blocks';
+import { GOAL_OPTIONS, INPUT_ITEM_OPTIONS } from './definitions';
+import { getMacroNames, setMacroNames } from './macroOptions';
+import { registerBlocks } from './register';
+import { startingWorkspace, toolboxFor } from './toolboxes';
 import { BLOCK, NONE, pickDpProgram, pickSearchProblem, type SerializedWorkspace } from './program';
 
 describe('Blockly blocks (headless)', () => {
@@ -18,8 +21,8 @@ describe('Blockly blocks (headless)', () => {
   });
 
   it('builds a DP program that translates to its steps', () => {
-    setMacroNames(['planks']);
     const ws = new Blockly.Workspace();
+    setMacroNames(ws, ['planks']);
     const def = ws.newBlock(BLOCK.define);
     def.setFieldValue('make_stick', 'NAME');
     const call = ws.newBlock(BLOCK.call);
@@ -38,6 +41,7 @@ describe('Blockly blocks (headless)', () => {
 
     // Round trip: loading the saved workspace gives the same program.
     const again = new Blockly.Workspace();
+    setMacroNames(again, ['planks']);
     Blockly.serialization.workspaces.load(state, again);
     const state2 = Blockly.serialization.workspaces.save(again) as SerializedWorkspace;
     expect(pickDpProgram(state2, null)?.steps).toEqual(['planks', 'input wood_plank', 'craft']);
@@ -46,8 +50,8 @@ describe('Blockly blocks (headless)', () => {
   });
 
   it('keeps a call of a macro that is not in the list (yet)', () => {
-    setMacroNames([]);
     const ws = new Blockly.Workspace();
+    setMacroNames(ws, []);
     Blockly.serialization.workspaces.load(
       { blocks: { languageVersion: 0, blocks: [{ type: BLOCK.call, fields: { MACRO: NONE } }] } },
       ws,
@@ -68,6 +72,21 @@ describe('Blockly blocks (headless)', () => {
     p = pickSearchProblem(Blockly.serialization.workspaces.save(ws) as SerializedWorkspace, null);
     expect(p?.goal).toBe('bed');
     ws.dispose();
+  });
+
+  it('keeps the program names per workspace, not in the module', () => {
+    const a = new Blockly.Workspace();
+    const b = new Blockly.Workspace();
+    setMacroNames(a, ['make_plank']);
+    expect(getMacroNames(a)).toEqual(['make_plank']);
+    expect(getMacroNames(b)).toEqual([]);
+    const call = a.newBlock(BLOCK.call);
+    const options = (call.getField('MACRO') as Blockly.FieldDropdown).getOptions(false).map((o) => o[1]);
+    expect(options).toEqual(['make_plank']);
+    const other = b.newBlock(BLOCK.call);
+    expect((other.getField('MACRO') as Blockly.FieldDropdown).getOptions(false).map((o) => o[1])).toEqual([NONE]);
+    a.dispose();
+    b.dispose();
   });
 
   it('has a toolbox for each mode', () => {

@@ -3,7 +3,7 @@ import { useMemo, useState } from 'react';
 import type { AdminApi, SessionEvent, SessionEvents } from '../../api/admin';
 import { Modal } from '../Modal';
 import { Spinner } from '../MessagePage';
-import { usePoll } from './usePoll';
+import { useQuery } from '@tanstack/react-query';
 import { CONDITION_LABELS } from './ResultsPlots';
 
 export function formatTime(iso: string): string {
@@ -62,6 +62,8 @@ function Row({ e }: { e: SessionEvent }) {
   );
 }
 
+export const TIMELINE_REFRESH_MS = 3000;
+
 interface Props {
   api: AdminApi;
   sessionId: number;
@@ -71,23 +73,23 @@ interface Props {
 }
 
 export function EventTimeline({ api, sessionId, title, onClose, onError }: Props) {
-  const [data, setData] = useState<SessionEvents | null>(null);
-  const [error, setError] = useState<string | null>(null);
   const [filter, setFilter] = useState('');
-  const live = data?.session.status === 'active';
-  usePoll(
-    async () => {
+  // Polled every 3 s while the session is active; read once for a finished one.
+  const query = useQuery({
+    queryKey: ['session-events', sessionId],
+    queryFn: async () => {
       try {
-        setData(await api.sessionEvents(sessionId));
-        setError(null);
+        return await api.sessionEvents(sessionId);
       } catch (err) {
         onError(err);
-        setError(err instanceof Error ? err.message : String(err));
+        throw err;
       }
     },
-    data && !live ? null : 3000,
-    [sessionId],
-  );
+    refetchInterval: (q) => (q.state.data && q.state.data.session.status !== 'active' ? false : TIMELINE_REFRESH_MS),
+  });
+  const data: SessionEvents | null = query.data ?? null;
+  const live = data?.session.status === 'active';
+  const error = query.error ? (query.error instanceof Error ? query.error.message : String(query.error)) : null;
   const shown = useMemo(() => {
     const q = filter.trim().toLowerCase();
     const events = data?.events ?? [];

@@ -1,13 +1,14 @@
 // /admin — every experiment, newest first, and the "New experiment" form.
 import { useState } from 'react';
 import { Link, useNavigate } from 'react-router';
-import type { ExperimentSummary } from '../../api/admin';
 import { Spinner } from '../../components/MessagePage';
 import { CopyableUrl } from '../../components/admin/CopyButton';
 import { NewExperimentForm } from '../../components/admin/NewExperimentForm';
-import { usePoll } from '../../components/admin/usePoll';
 import { AdminShell, StatusBadge } from './AdminShell';
 import { useAdmin } from './auth';
+import { useAdminQuery } from './useAdminQuery';
+
+export const EXPERIMENTS_REFRESH_MS = 15_000;
 
 export function formatDate(iso: string): string {
   const d = new Date(iso);
@@ -17,22 +18,10 @@ export function formatDate(iso: string): string {
 export function ExperimentsPage() {
   const { api, guard } = useAdmin();
   const navigate = useNavigate();
-  const [experiments, setExperiments] = useState<ExperimentSummary[] | null>(null);
-  const [error, setError] = useState<string | null>(null);
   const [creating, setCreating] = useState(false);
-
-  usePoll(
-    async () => {
-      try {
-        setExperiments(await api.listExperiments());
-        setError(null);
-      } catch (err) {
-        setError(guard(err));
-      }
-    },
-    15_000,
-    [api],
-  );
+  const list = useAdminQuery(['experiments'], (a) => a.listExperiments(), { refetchInterval: EXPERIMENTS_REFRESH_MS });
+  const experiments = list.data ?? null;
+  const error = list.errorText;
 
   return (
     <AdminShell>

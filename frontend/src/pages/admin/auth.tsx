@@ -3,6 +3,7 @@
 import { createContext, useCallback, useContext, useMemo, useState, type ReactNode } from 'react';
 import { adminApi, type AdminApi } from '../../api/admin';
 import { ApiError } from '../../api/http';
+import { QueryProvider } from '../../api/query';
 import { LoginPage } from './LoginPage';
 
 export const ADMIN_TOKEN_KEY = 'natprog.admin.token';
@@ -82,5 +83,10 @@ export function AdminGate({ children }: { children: ReactNode }) {
       />
     );
   }
-  return <AdminContext.Provider value={value}>{children}</AdminContext.Provider>;
+  // One query cache per login: a new token starts from nothing.
+  return (
+    <AdminContext.Provider value={value}>
+      <QueryProvider key={value.token}>{children}</QueryProvider>
+    </AdminContext.Provider>
+  );
 }

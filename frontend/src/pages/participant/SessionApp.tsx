@@ -11,7 +11,7 @@ import { DonePage } from './DonePage';
 
 // The Blockly pages are loaded on demand, so the entry and consent pages open quickly.
 const InstructionsPage = lazy(() => import('./InstructionsPage'));
-const TaskPage = lazy(() => import('./TaskPage'));
+const TaskPage = lazy(() => import('./task/TaskPage'));
 
 export const HEARTBEAT_MS = 20_000;
 

@@ -1,7 +1,7 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
 import { act, renderHook } from '@testing-library/react';
 import { useElapsed, useSearchJob, POLL_MS } from './useSearchJob';
-import type { JobView } from '../../api/types';
+import type { JobView } from '../../../api/types';
 
 const job = (over: Partial<JobView> = {}): JobView => ({
   id: 'j1',

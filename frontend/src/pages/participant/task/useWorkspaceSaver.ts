@@ -2,9 +2,9 @@
 // concurrency: every save names the revision it was based on, and a 409 means another tab or
 // window saved in between, so this one must reload before it may save again.
 import { useCallback, useEffect, useRef, useState } from 'react';
-import { ApiError } from '../../api/http';
-import type { ParticipantApi } from '../../api/participant';
-import type { SerializedWorkspace } from '../../blockly/program';
+import { ApiError } from '../../../api/http';
+import type { ParticipantApi } from '../../../api/participant';
+import type { SerializedWorkspace } from '../../../blockly/program';
 
 export type SaveStatus = 'saved' | 'pending' | 'saving' | 'conflict' | 'error';
 

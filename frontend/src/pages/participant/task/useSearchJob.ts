@@ -1,9 +1,9 @@
 // A DS/NP search job, followed live: submitted, polled every ~250 ms until it is final, and
 // cancellable. Elapsed time ticks locally between polls.
 import { useCallback, useEffect, useRef, useState } from 'react';
-import { ApiError } from '../../api/http';
-import type { ParticipantApi } from '../../api/participant';
-import { FINAL_JOB_STATUSES, type JobView } from '../../api/types';
+import { ApiError } from '../../../api/http';
+import type { ParticipantApi } from '../../../api/participant';
+import { FINAL_JOB_STATUSES, type JobView } from '../../../api/types';
 
 export const POLL_MS = 250;
 

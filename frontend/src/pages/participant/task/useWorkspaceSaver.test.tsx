@@ -1,7 +1,7 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
 import { act, renderHook } from '@testing-library/react';
 import { useWorkspaceSaver } from './useWorkspaceSaver';
-import { ApiError } from '../../api/http';
+import { ApiError } from '../../../api/http';
 
 describe('saving the workspace', () => {
   beforeEach(() => vi.useFakeTimers());

@@ -1,0 +1,90 @@
+// A DS/NP search: its status, the elapsed time against the limit, and its result.
+import { ItemIcon } from '../../../components/ItemIcon';
+import { PlanView } from '../../../components/PlanView';
+import { itemLabel } from '../../../craft/items';
+import { BuiltGoals, Changes } from './Outcome';
+import { plural, type Outcome } from './feedback';
+import { isFinal, type TrackedJob } from './useSearchJob';
+
+const STATUS_TEXT: Record<string, string> = {
+  queued: 'Waiting to start…',
+  running: 'Searching…',
+  solved: 'Plan found',
+  failed: 'No plan found',
+  timeout: 'Out of time',
+  cancelled: 'Cancelled',
+  error: 'Something went wrong',
+};
+
+/** "3.2 s of 30 s" while running; the time taken once final. */
+export function elapsedText(elapsed: number, final: boolean, limit: number | null | undefined): string {
+  if (final) return elapsed < 0.05 ? '< 0.1 s' : `${elapsed.toFixed(1)} s`;
+  const shown = limit ? Math.min(elapsed, limit) : elapsed;
+  return limit ? `${shown.toFixed(1)} s of ${Math.round(limit)} s` : `${shown.toFixed(1)} s`;
+}
+
+export function JobPanel({
+  job,
+  elapsed,
+  limit,
+  outcome,
+  onDismiss,
+}: {
+  job: TrackedJob;
+  elapsed: number;
+  /** The session's solver time limit, in seconds. */
+  limit?: number | null;
+  outcome: Outcome | null;
+  onDismiss: () => void;
+}) {
+  const v = job.view;
+  const final = isFinal(v);
+  const tone = !final ? 'running' : v.status === 'solved' ? 'success' : v.status === 'cancelled' ? 'info' : 'error';
+  return (
+    <div className={`feedback feedback-${tone} job-panel`} data-testid="job-panel" data-status={v.status}>
+      <div className="feedback-body">
+        <div className="job-head">
+          {!final && <span className="spinner" aria-hidden="true" />}
+          <strong data-testid="job-status" data-status={v.status}>
+            {STATUS_TEXT[v.status] ?? v.status}
+          </strong>
+          <span className="job-goal">
+            <ItemIcon item={v.goal} size={22} alt="" /> {itemLabel(v.goal)}
+            {v.hint && <span className="muted"> — “{v.hint}”</span>}
+          </span>
+          <span className="job-elapsed" data-testid="job-elapsed" title={limit ? `A search stops after ${Math.round(limit)} s` : undefined}>
+            {elapsedText(elapsed, final, limit)}
+          </span>
+          {v.cancel_requested && !final && <span className="muted small">cancelling…</span>}
+        </div>
+        {final && v.status === 'solved' && v.result && (
+          <>
+            <p>The system found a plan of {plural(v.result.actions.length, 'action')} and carried it out.</p>
+            {outcome && <BuiltGoals built={outcome.built} />}
+            {outcome && <Changes changes={outcome.changes} />}
+            <PlanView tree={v.result.tree} actions={v.result.actions} />
+          </>
+        )}
+        {final && v.status === 'failed' && (
+          <p>
+            The system could not find a way to make {itemLabel(v.goal)} from what it knows and what you have. Try another hint,
+            or make its ingredients first (see the recipe book). Nothing was changed.
+          </p>
+        )}
+        {final && v.status === 'timeout' && (
+          <p>
+            The search ran out of time before it found a plan. Try a more specific hint, or make the ingredients first.
+            Nothing was changed.
+          </p>
+        )}
+        {final && v.status === 'cancelled' && <p>You cancelled the search. Nothing was changed.</p>}
+        {final && v.status === 'error' && <p>{v.error ?? 'The search stopped because of an error.'} Nothing was changed.</p>}
+      </div>
+      {final && (
+        <button type="button" className="btn btn-icon" onClick={onDismiss} aria-label="Dismiss the search result">
+          ×
+        </button>
+      )}
+    </div>
+  );
+}
