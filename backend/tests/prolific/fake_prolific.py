@@ -50,6 +50,7 @@ class Fault:
     delay: float = 0.0
     path: str = "/api/"  # prefix of the paths it hits
     method: str = ""  # any method when empty
+    after: bool = False  # do the work, then fail (the answer is lost on the way back)
 
 
 @dataclass
@@ -176,6 +177,9 @@ class FakeProlific:
                             fault = f
                             st.faults.remove(f)
                             break
+                if fault is not None and fault.after:
+                    await call_next(request)
+                    return JSONResponse({"error": {"detail": "injected fault"}}, status_code=502)
                 if fault is not None:
                     if fault.status:
                         headers = {"Retry-After": "0"} if fault.status == 429 else {}

@@ -68,7 +68,10 @@ def test_return_frees_the_slot_at_once_and_the_next_participant_completes_and_is
     subs = {x["id"]: x["status"] for x in httpx.get(f"{fake.url}/fake/state").json()["submissions"]}
     assert subs == {first: "RETURNED", second: "APPROVED"}
     # Generation 2 is open now: Prolific offers exactly one place again.
-    assert report["places"] == 2 and s.remote()["total_available_places"] - s.remote()["places_taken"] == 1
+    assert (
+        report["places"] == 2
+        and s.remote()["total_available_places"] - s.remote()["places_taken"] == 1
+    )
     # Bonus: 3 goals × 0.50 = 1.50, fees shown before paying.
     preview = s.admin("POST", "/prolific/pay", json={"dry_run": True}).json()
     assert preview["amount"] == 1.5 and preview["fees"] == 0.5 and preview["total"] == 2.0
@@ -130,10 +133,16 @@ def test_a_webhook_with_a_bad_signature_is_refused(study, fake) -> None:
     s.publish()
     sub, _ = s.join("PIDA")
     fake.set_status(sub, "RETURNED")
-    url, headers, body = fake.state.outbox.pop()
-    r = s.app.post("/api/prolific/hooks", content=body, headers={**headers, "X-Prolific-Request-Signature": "AAAA"})
+    _url, headers, body = fake.state.outbox.pop()
+    r = s.app.post(
+        "/api/prolific/hooks",
+        content=body,
+        headers={**headers, "X-Prolific-Request-Signature": "AAAA"},
+    )
     assert r.status_code == 401 and "signature" in r.json()["detail"]
-    r = s.app.post("/api/prolific/hooks", content=body, headers={"Content-Type": "application/json"})
+    r = s.app.post(
+        "/api/prolific/hooks", content=body, headers={"Content-Type": "application/json"}
+    )
     assert r.status_code == 401
 
 

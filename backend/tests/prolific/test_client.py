@@ -1,0 +1,93 @@
+"""The client against the fake: retries on 429/5xx/timeouts, clear errors, pagination."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from natprog.prolific.client import ProlificClient, ProlificError
+from tests.prolific.fake_prolific import TOKEN, FakeProlific, Fault, State
+
+
+@pytest.fixture
+def server(fake: FakeProlific) -> FakeProlific:
+    fake.state.__dict__.update(State().__dict__)
+    return fake
+
+
+def client(fake: FakeProlific, **kw) -> ProlificClient:
+    return ProlificClient(TOKEN, fake.url, backoff=0.01, **kw)
+
+
+PAYLOAD = {
+    "name": "n",
+    "description": "d",
+    "external_study_url": "https://x/study/e?PROLIFIC_PID={{%PROLIFIC_PID%}}"
+    "&STUDY_ID={{%STUDY_ID%}}&SESSION_ID={{%SESSION_ID%}}",
+    "prolific_id_option": "url_parameters",
+    "completion_codes": [{"code": "C1", "code_type": "COMPLETED", "actions": [{"action": "X"}]}],
+    "total_available_places": 5,
+    "estimated_completion_time": 10,
+    "maximum_allowed_time": 60,
+    "reward": 200,
+}
+
+
+def test_rate_limits_and_server_errors_are_retried(server) -> None:
+    server.state.faults += [Fault(status=429), Fault(status=500), Fault(status=503)]
+    with client(server) as c:
+        study = c.create_study(PAYLOAD)
+    assert study.status == "UNPUBLISHED" and study.total_available_places == 5
+    assert [m for m, p in server.state.requests] == ["POST"] * 4
+
+
+def test_a_timeout_is_retried(server) -> None:
+    server.state.faults.append(Fault(status=0, delay=1.0))
+    with client(server, timeout=0.2) as c:
+        started = time.monotonic()
+        assert c.workspaces()[0]["id"] == "ws-fake"
+    assert time.monotonic() - started < 5
+
+
+def test_giving_up_after_the_retries_says_so(server) -> None:
+    server.state.faults += [Fault(status=500) for _ in range(3)]
+    with client(server, retries=2) as c, pytest.raises(ProlificError) as err:
+        c.workspaces()
+    assert err.value.status == 500 and "GET /api/v1/workspaces/ (500)" in err.value.message
+
+
+def test_a_refusal_is_not_retried_and_names_the_field(server) -> None:
+    with client(server) as c, pytest.raises(ProlificError) as err:
+        c.create_study({**PAYLOAD, "reward": 0})
+    assert err.value.status == 400
+    assert "POST /api/v1/studies/ (400)" in err.value.message and "reward" in err.value.message
+    assert len(server.state.requests) == 1
+
+
+def test_a_wrong_token_is_a_clear_error(server) -> None:
+    with ProlificClient("wrong", server.url, backoff=0.01) as c, pytest.raises(ProlificError) as e:
+        c.workspaces()
+    assert e.value.status == 401 and "Invalid token" in e.value.message
+    with pytest.raises(ProlificError, match="NATPROG_PROLIFIC_TOKEN"):
+        ProlificClient("", server.url)
+
+
+def test_submissions_follow_the_pages(server) -> None:
+    with client(server) as c:
+        study = c.create_study(PAYLOAD)
+        c.transition_study(study.id, "PUBLISH")
+        joined = [server.join(study.id, f"P{i}")["submission_id"] for i in range(5)]
+        subs = c.submissions(study.id)  # the fake's pages hold 3
+    assert [s.id for s in subs] == joined and {s.status for s in subs} == {"ACTIVE"}
+
+
+def test_places_cannot_drop_below_the_places_taken(server) -> None:
+    with client(server) as c:
+        study = c.create_study(PAYLOAD)
+        c.transition_study(study.id, "PUBLISH")
+        server.join(study.id, "P1")
+        server.join(study.id, "P2")
+        assert c.set_places(study.id, 2).total_available_places == 2
+        with pytest.raises(ProlificError, match="places taken"):
+            c.set_places(study.id, 1)
