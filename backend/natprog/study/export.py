@@ -156,7 +156,7 @@ class Scrubber:
 
 
 # -- reading the experiment's rows --------------------------------------------------------------
-def _rows_query(model: type, experiment_id: str) -> Select[Any]:
+def _rows_query(model: type, experiment_id: str, include_pilot: bool = False) -> Select[Any]:
     table = _table(model)
     columns = [table.c[name] for name in exported_columns(model)]
     if model is Experiment:
@@ -166,6 +166,18 @@ def _rows_query(model: type, experiment_id: str) -> Select[Any]:
         where = table.c.chain_id.in_(chains)
     else:
         where = table.c.experiment_id == experiment_id
+    if not include_pilot:  # pilot sessions and all that is theirs are left out
+        pilots = select(StudySession.id).where(
+            StudySession.experiment_id == experiment_id, StudySession.pilot.is_(True)
+        )
+        if model is StudySession:
+            where = where & table.c.pilot.is_(False)
+        elif model is Participant:
+            where = where & table.c.id.not_in(
+                select(StudySession.participant_id).where(StudySession.id.in_(pilots))
+            )
+        elif "session_id" in table.c and model is not Slot:
+            where = where & (table.c.session_id.is_(None) | table.c.session_id.not_in(pilots))
     return select(*columns).where(where).order_by(*table.primary_key.columns)
 
 
@@ -272,7 +284,11 @@ def bonus_rows(db: Session, experiment_id: str) -> list[tuple[str, float]]:
     for pid, built in db.execute(
         select(Participant.prolific_pid, StudySession.built)
         .join(Participant, Participant.id == StudySession.participant_id)
-        .where(StudySession.experiment_id == experiment_id, StudySession.status == "completed")
+        .where(
+            StudySession.experiment_id == experiment_id,
+            StudySession.status == "completed",
+            StudySession.pilot.is_(False),
+        )
         .order_by(StudySession.id)
     ):
         totals[pid] = totals.get(pid, 0.0) + config.bonus_per_goal * len(built or [])
@@ -320,8 +336,10 @@ def write_zip(
     target: IO[bytes],
     pseudonymise: bool = False,
     secret: str | None = None,
+    include_pilot: bool = False,
 ) -> ExportInfo:
-    """Write the export of `experiment_id` as a zip to the binary file `target`."""
+    """Write the export of `experiment_id` as a zip to the binary file `target`; pilot
+    sessions (and their participants, events, jobs and library entries) only if asked."""
     experiment = experiments.get(db, experiment_id)  # NotFound before anything is written
     key = pseudonym_key(experiment_id, _secret(secret)) if pseudonymise else None
     ids = _known_ids(db, experiment_id) if pseudonymise else set()
@@ -331,10 +349,10 @@ def write_zip(
         for model in MODELS:
             name = _table(model).name
             with zf.open(f"{name}.csv", "w") as raw, _text(raw) as out:
-                rows = _stream(db, _rows_query(model, experiment_id))
+                rows = _stream(db, _rows_query(model, experiment_id, include_pilot))
                 counts[name] = _write_csv(out, model, rows, scrub)
         with zf.open("events.jsonl", "w") as raw, _text(raw) as out:
-            for row in _stream(db, _rows_query(Event, experiment_id)):
+            for row in _stream(db, _rows_query(Event, experiment_id, include_pilot)):
                 out.write(_event_json(row, scrub) + "\n")
         config = scrub.json(experiment.config)
         zf.writestr("config.json", json.dumps(config, indent=2, ensure_ascii=False) + "\n")
@@ -351,11 +369,15 @@ def _text(raw: IO[bytes]) -> io.TextIOWrapper:
 
 
 def export_zip(
-    db: Session, experiment_id: str, pseudonymise: bool = False, secret: str | None = None
+    db: Session,
+    experiment_id: str,
+    pseudonymise: bool = False,
+    secret: str | None = None,
+    include_pilot: bool = False,
 ) -> bytes:
     """The export as bytes, for the admin API's download."""
     buffer = io.BytesIO()
-    write_zip(db, experiment_id, buffer, pseudonymise, secret)
+    write_zip(db, experiment_id, buffer, pseudonymise, secret, include_pilot)
     return buffer.getvalue()
 
 

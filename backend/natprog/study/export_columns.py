@@ -94,6 +94,16 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
         "task_started_at": "When the task's timer started.",
         "task_ends_at": "When the task's timer ran (or would run) out.",
         "finished_at": "When the questionnaire was submitted and the session completed.",
+        "phase_started_at": "When the current (last) phase began; phase deadlines count "
+        "from it.",
+        "end_reason": "Why an abandoned session ended: declined (consent), timed_out (a phase "
+        "deadline passed), lease (inactivity), screened_out (comprehension check), "
+        "experimenter (slot failed), rejected (chain repair), prolific (returned/timed out "
+        "there); empty otherwise.",
+        "comprehension_attempts": "Attempts at the comprehension check.",
+        "comprehension_passed": "Whether the comprehension check was passed.",
+        "pilot": "An experimenter's pilot (preview) session; pilots appear only in an export "
+        "made with include_pilot.",
     },
     "events": {
         "__table__": "Events: every interaction, appended and never changed (payloads also in "

@@ -13,14 +13,21 @@ from sqlalchemy.orm import Session
 from natprog.analysis import effort_effects, generation_trends, summarise
 from natprog.db.models import StudySession
 
+# Below these a regression is not shown: with fewer completed sessions (or generations)
+# in a condition a slope or an effect and its p-value say nothing.
+MIN_SESSIONS = 4
+MIN_GENERATIONS = 2
 
-def sessions_table(db: Session, experiment_id: str) -> pd.DataFrame:
-    """One row per completed session, in the analysis package's tidy form."""
-    rows = db.scalars(
-        select(StudySession)
-        .where(StudySession.experiment_id == experiment_id, StudySession.status == "completed")
-        .order_by(StudySession.id)
-    ).all()
+
+def sessions_table(db: Session, experiment_id: str, include_pilot: bool = False) -> pd.DataFrame:
+    """One row per completed session, in the analysis package's tidy form (pilot sessions
+    only if asked for)."""
+    query = select(StudySession).where(
+        StudySession.experiment_id == experiment_id, StudySession.status == "completed"
+    )
+    if not include_pilot:
+        query = query.where(StudySession.pilot.is_(False))
+    rows = db.scalars(query.order_by(StudySession.id)).all()
     return pd.DataFrame(
         [
             {
@@ -55,20 +62,59 @@ def _records(df: pd.DataFrame) -> list[dict[str, Any]]:
     return out
 
 
-def results(db: Session, experiment_id: str) -> dict[str, Any]:
-    data = sessions_table(db, experiment_id)
+def shortfall(data: pd.DataFrame) -> str | None:
+    """Why the regressions are not shown yet, or None when every condition has enough."""
+    if data.empty:
+        return "no completed sessions yet"
+    short = []
+    for condition, group in data.groupby("condition", sort=True):
+        n, generations = len(group), group["generation"].nunique()
+        if n < MIN_SESSIONS or generations < MIN_GENERATIONS:
+            short.append(f"{condition}: {n} session(s) over {generations} generation(s)")
+    if not short:
+        return None
+    return (
+        f"not enough data yet: each condition needs at least {MIN_SESSIONS} completed "
+        f"sessions over {MIN_GENERATIONS} generations ({'; '.join(short)})"
+    )
+
+
+def _with_n(rows: list[dict[str, Any]], data: pd.DataFrame, key: str) -> list[dict[str, Any]]:
+    """Every estimate with the sessions (and chains) it rests on: a condition's slope on that
+    condition's sessions; a difference or an effort model on all of them."""
+    for row in rows:
+        own = key == "trends" and row.get("term") == "slope"
+        part = data[data["condition"] == row["condition"]] if own else data
+        row["n"], row["n_chains"] = len(part), int(part["chain"].nunique())
+    return rows
+
+
+def results(db: Session, experiment_id: str, include_pilot: bool = False) -> dict[str, Any]:
+    data = sessions_table(db, experiment_id, include_pilot)
     out: dict[str, Any] = {"n_sessions": len(data), "sessions": _records(data)}
     if data.empty:
-        return {**out, "by_condition": [], "by_generation": [], "trends": [], "effort": []}
+        why = shortfall(data)
+        return {
+            **out,
+            "by_condition": [],
+            "by_generation": [],
+            "trends": [],
+            "effort": [],
+            "trends_error": why,
+            "effort_error": why,
+        }
     out["by_condition"] = _records(summarise(data, ["condition"]))
     out["by_generation"] = _records(summarise(data, ["condition", "generation"]))
-    # Regressions need variation; with a handful of sessions they are reported as missing.
+    why = shortfall(data)
     for key, fn in (("trends", generation_trends), ("effort", effort_effects)):
+        if why is not None:
+            out[key], out[f"{key}_error"] = [], why
+            continue
         try:
             with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # degenerate fits on few sessions warn
-                out[key] = _records(fn(data))
+                warnings.simplefilter("ignore")  # degenerate fits warn
+                out[key] = _with_n(_records(fn(data)), data, key)
         except Exception as err:
             out[key] = []
-            out[f"{key}_error"] = f"not enough data yet ({type(err).__name__})"
+            out[f"{key}_error"] = f"the model could not be fitted ({type(err).__name__})"
     return out

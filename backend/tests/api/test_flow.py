@@ -3,6 +3,9 @@ config edits, batch condition sets and the participant link (SQLite and Postgres
 
 from __future__ import annotations
 
+import io
+import zipfile
+
 from natprog.study.config import DEFAULT_COMPREHENSION
 from tests.api.conftest import ADMIN
 
@@ -107,3 +110,46 @@ def test_the_participant_link_and_its_warning(client, experiment):
     assert data["source"] == "NATPROG_PUBLIC_URL"
     assert data["participant_url"].startswith(f"http://testserver/study/{exp}?PROLIFIC_PID=")
     assert "cannot reach" in data["warning"]
+
+
+def _complete(client, token: str) -> None:
+    headers = {"Authorization": f"Bearer {token}"}
+    for body in ({"phase": "instructions", "agree": True}, {"phase": "task"}):
+        assert client.post("/api/session/phase", json=body, headers=headers).status_code == 200
+    assert (
+        client.post("/api/session/phase", json={"phase": "questionnaire"}, headers=headers)
+    ).status_code == 200
+    done = client.post("/api/session/finish", json={"answers": {}}, headers=headers)
+    assert done.status_code == 200, done.text
+
+
+def test_pilots_stay_out_of_exports_and_results_unless_asked(client, experiment, participant):
+    exp = experiment(conditions=["dp"], generations=2)
+    token = client.post(f"/api/admin/experiments/{exp}/pilot", json={}, headers=ADMIN).json()[
+        "token"
+    ]
+    _complete(client, token)
+    real = participant(exp, "realperson")
+    _complete(client, real.token)
+
+    results = client.get(f"/api/admin/experiments/{exp}/results", headers=ADMIN).json()
+    assert results["n_sessions"] == 1
+    assert "not enough data yet" in results["trends_error"] and results["trends"] == []
+    with_pilot = client.get(
+        f"/api/admin/experiments/{exp}/results?include_pilot=true", headers=ADMIN
+    ).json()
+    assert with_pilot["n_sessions"] == 2
+
+    def export(query: str = "") -> dict[str, str]:
+        r = client.get(f"/api/admin/experiments/{exp}/export{query}", headers=ADMIN)
+        assert r.status_code == 200
+        with zipfile.ZipFile(io.BytesIO(r.content)) as z:
+            return {name: z.read(name).decode() for name in z.namelist()}
+
+    plain, full = export(), export("?include_pilot=true")
+    assert "PILOT-" not in plain["participants.csv"] and "PILOT-" in full["participants.csv"]
+    assert len(plain["sessions.csv"].splitlines()) == 2  # header + the real session
+    assert len(full["sessions.csv"].splitlines()) == 3
+    assert "pilot_started" not in plain["events.jsonl"] and "pilot_started" in full["events.jsonl"]
+    assert "realperson" in plain["bonus.csv"] or plain["bonus.csv"] == ""
+    assert "PILOT-" not in full["bonus.csv"]  # a pilot is never paid

@@ -319,3 +319,31 @@ def test_config_edits_before_launch_only(factory) -> None:
         experiments.set_status(db, experiment, "live")
         with pytest.raises(Conflict):
             experiments.update_config(db, experiment, config)
+
+
+def test_results_wait_for_enough_data_and_carry_their_n(factory) -> None:
+    import pandas as pd
+
+    from natprog.study import results
+
+    few = pd.DataFrame(
+        {
+            "condition": ["dp", "dp", "np"],
+            "chain": ["1", "1", "2"],
+            "generation": [1, 2, 1],
+            "items_built": [1, 2, 1],
+            "submissions": [3, 4, 5],
+            "library_size": [0, 1, 0],
+        }
+    )
+    why = results.shortfall(few)
+    assert why is not None and "dp: 2 session(s) over 2 generation(s)" in why
+    assert "np: 1 session(s) over 1 generation(s)" in why
+    rows = [
+        {"condition": "dp", "term": "slope"},
+        {"condition": "np", "term": "slope - slope[dp]"},
+    ]
+    assert [(r["n"], r["n_chains"]) for r in results._with_n(rows, few, "trends")] == [
+        (2, 1),
+        (3, 2),
+    ]

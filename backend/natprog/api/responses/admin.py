@@ -102,6 +102,8 @@ class CoefRow(BaseModel):
     ci_low: float | None
     ci_high: float | None
     p: float | None
+    n: int | None = Field(default=None, description="Sessions the estimate rests on.")
+    n_chains: int | None = Field(default=None, description="Chains those sessions are in.")
 
 
 class TrendRow(CoefRow):

@@ -29,6 +29,7 @@ router = APIRouter(
     prefix="/api/admin",
     tags=["admin"],
     dependencies=[Depends(require_admin), *ADMIN_AUTH],
+    responses=errors(429),  # wrong admin tokens are rate limited (natprog.api.ratelimit)
 )
 
 
@@ -95,13 +96,17 @@ def grid(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     response_model=Results,
     responses=errors(401, 404, 422),
 )
-def get_results(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
+def get_results(
+    experiment_id: str,
+    db: ReadDbDep,
+    include_pilot: bool = Query(False, description="Count pilot (preview) sessions too."),
+) -> dict[str, Any]:
     # Imported here: the analysis stack (pandas, statsmodels, matplotlib) is ~170 MB that
     # the API process should only pay for when someone looks at results.
     from natprog.study.results import results
 
     experiments.get(db, experiment_id)
-    return results(db, experiment_id)
+    return results(db, experiment_id, include_pilot)
 
 
 @router.post("/slots/{slot_id}/fail", response_model=SlotView, responses=errors(401, 404, 409, 422))
@@ -158,11 +163,16 @@ def session_events(session_id: int, db: ReadDbDep) -> dict[str, Any]:
         **errors(401, 404, 422),
     },
 )
-def export(experiment_id: str, db: ReadDbDep, pseudonymise: bool = Query(False)) -> Response:
+def export(
+    experiment_id: str,
+    db: ReadDbDep,
+    pseudonymise: bool = Query(False),
+    include_pilot: bool = Query(False, description="Add pilot (preview) sessions."),
+) -> Response:
     from natprog.study.export import export_zip
 
     experiments.get(db, experiment_id)
-    data = export_zip(db, experiment_id, pseudonymise=pseudonymise)
+    data = export_zip(db, experiment_id, pseudonymise=pseudonymise, include_pilot=include_pilot)
     suffix = "-pseudonymised" if pseudonymise else ""
     return Response(
         data,
