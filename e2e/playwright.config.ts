@@ -9,6 +9,9 @@ import { fileURLToPath } from 'node:url';
 export const PORT = Number(process.env.NATPROG_E2E_PORT ?? 8765);
 export const BASE_URL = `http://127.0.0.1:${PORT}`;
 export const ADMIN_TOKEN = 'e2e-admin';
+// The fake Prolific (backend/tests/prolific/fake_prolific.py) the server is pointed at.
+export const FAKE_PROLIFIC_URL = `http://127.0.0.1:${PORT + 1}`;
+export const FAKE_PROLIFIC_TOKEN = 'fake-prolific-token';
 
 const here = fileURLToPath(new URL('.', import.meta.url));
 // A fresh database per run. The config is read by the runner and by every worker: the first
@@ -43,21 +46,36 @@ export default defineConfig({
     // The performance figures are taken after the other tests, on a quiet machine.
     { name: 'perf', testMatch: /perf\.spec\.ts$/, dependencies: ['e2e'] },
   ],
-  webServer: {
-    command: `../.venv/bin/natprog serve --migrate --port ${PORT}`,
-    cwd: here,
-    url: `${BASE_URL}/api/health`,
-    timeout: 120_000,
-    reuseExistingServer: false,
-    stdout: process.env.NATPROG_E2E_VERBOSE ? 'pipe' : 'ignore',
-    stderr: 'pipe',
-    env: {
-      DATABASE_URL: `sqlite:///${join(dataDir, 'e2e.db')}`,
-      NATPROG_DATA_DIR: dataDir,
-      NATPROG_ADMIN_TOKEN: ADMIN_TOKEN,
-      NATPROG_EMBEDDINGS: '1',
-      NATPROG_PUBLIC_URL: BASE_URL,
-      NATPROG_WORKERS: '2',
+  webServer: [
+    {
+      command: `../.venv/bin/python ../backend/tests/prolific/fake_prolific.py --port ${PORT + 1}`,
+      cwd: here,
+      url: `${FAKE_PROLIFIC_URL}/fake/state`,
+      timeout: 60_000,
+      reuseExistingServer: false,
+      stdout: 'ignore',
+      stderr: 'pipe',
     },
-  },
+    {
+      command: `../.venv/bin/natprog serve --migrate --port ${PORT}`,
+      cwd: here,
+      url: `${BASE_URL}/api/health`,
+      timeout: 120_000,
+      reuseExistingServer: false,
+      stdout: process.env.NATPROG_E2E_VERBOSE ? 'pipe' : 'ignore',
+      stderr: 'pipe',
+      env: {
+        DATABASE_URL: `sqlite:///${join(dataDir, 'e2e.db')}`,
+        NATPROG_DATA_DIR: dataDir,
+        NATPROG_ADMIN_TOKEN: ADMIN_TOKEN,
+        NATPROG_EMBEDDINGS: '1',
+        NATPROG_PUBLIC_URL: BASE_URL,
+        NATPROG_WORKERS: '2',
+        NATPROG_PROLIFIC_TOKEN: FAKE_PROLIFIC_TOKEN,
+        NATPROG_PROLIFIC_API_URL: FAKE_PROLIFIC_URL,
+        NATPROG_PROLIFIC_POLL_SECONDS: '2',
+        NATPROG_PROLIFIC_CURRENCY: 'GBP',
+    },
+    },
+  ],
 });
