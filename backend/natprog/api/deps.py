@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import hmac
-from collections.abc import Iterator
-from typing import Annotated
+from collections.abc import Callable, Iterator
+from typing import Annotated, TypeVar
 
 from fastapi import Depends, Header, Request
 from sqlalchemy.orm import Session
 
+from natprog.api.ratelimit import LimitsDep, client_address
 from natprog.api.services import Services
 from natprog.db.models import StudySession
 from natprog.study import sessions
 from natprog.study.errors import Unauthorized
+
+T = TypeVar("T")
 
 
 def get_services(request: Request) -> Services:
@@ -41,30 +44,55 @@ ReadDbDep = Annotated[Session, Depends(get_read_db)]
 
 def _bearer(authorization: str | None) -> str | None:
     if authorization and authorization.lower().startswith("bearer "):
-        return authorization[7:].strip()
+        return _ascii(authorization[7:].strip())
     return None
 
 
-def get_participant(
-    db: DbDep, authorization: Annotated[str | None, Header()] = None
-) -> StudySession:
-    """The caller's session. The lookup's transaction is ended at once: FastAPI runs this
-    dependency and the endpoint in two threadpool calls, and a connection (on SQLite, the
-    write lock) held between them lets a burst of requests take every thread and every
-    connection and wait on each other for good."""
-    session = sessions.by_token(db, _bearer(authorization))
-    db.commit()
-    return session
+def _ascii(token: str | None) -> str | None:
+    """Tokens are URL-safe ASCII: anything else is refused here (comparing a non-ASCII str
+    with `hmac.compare_digest` raised TypeError, a 500)."""
+    if token is not None and not token.isascii():
+        raise Unauthorized("the token contains characters no token has (tokens are ASCII)")
+    return token
 
 
-ParticipantDep = Annotated[StudySession, Depends(get_participant)]
+class Caller:
+    """A participant's request, before it touches the database: the token and the services.
+
+    Writes go through `write`, which re-reads the session under its row lock inside the write
+    transaction (`sessions.lock`) and runs the whole transaction in one thread-pool call; it
+    is the one way the participant's write endpoints change a session."""
+
+    def __init__(self, services: Services, token: str | None) -> None:
+        self.services = services
+        self.token = token
+
+    async def write(self, work: Callable[[Session, StudySession], T]) -> T:
+        return await self.services.write(lambda db: work(db, sessions.lock(db, self.token)))
+
+    async def read(self, work: Callable[[Session, StudySession], T]) -> T:
+        return await self.services.read(lambda db: work(db, sessions.by_token(db, self.token)))
+
+
+async def get_caller(
+    services: ServicesDep, authorization: Annotated[str | None, Header()] = None
+) -> Caller:
+    """The token is checked here, before the body is (a request without a valid token is a
+    401 whatever its body), in a read transaction of its own that ends at once; the write
+    checks it again under the lock."""
+    token = _bearer(authorization)
+    await services.read(lambda db: sessions.by_token(db, token))
+    return Caller(services, token)
+
+
+CallerDep = Annotated[Caller, Depends(get_caller)]
 
 
 def get_reading_participant(
     db: ReadDbDep, authorization: Annotated[str | None, Header()] = None
 ) -> StudySession:
     session = sessions.by_token(db, _bearer(authorization))
-    db.commit()  # as in get_participant: hold no connection between threadpool calls
+    db.commit()  # hold no connection between threadpool calls
     return session
 
 
@@ -72,12 +100,19 @@ ReadParticipantDep = Annotated[StudySession, Depends(get_reading_participant)]
 
 
 def require_admin(
+    request: Request,
     services: ServicesDep,
+    limits: LimitsDep,
     authorization: Annotated[str | None, Header()] = None,
     x_admin_token: Annotated[str | None, Header()] = None,
 ) -> None:
-    token = _bearer(authorization) or x_admin_token
+    """The admin token, with guessing bounded: after a burst of wrong tokens from one
+    address every admin request from it is a 429 until the allowance refills."""
+    client = client_address(request)
+    limits.check_admin(client)
+    token = _bearer(authorization) or _ascii(x_admin_token)
     if not token:
         raise Unauthorized("missing admin token")
     if not hmac.compare_digest(token, services.admin_token):
+        limits.admin_failed(client)
         raise Unauthorized("wrong admin token")

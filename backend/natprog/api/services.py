@@ -3,13 +3,16 @@ the background loops (lease sweeper, job watcher)."""
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import threading
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from typing import TypeVar
 
 from sqlalchemy import select
 from sqlalchemy.engine import Engine
-from sqlalchemy.orm import sessionmaker
+from sqlalchemy.orm import Session, sessionmaker
+from starlette.concurrency import run_in_threadpool
 
 from natprog.db import make_engine, session_factory
 from natprog.db.leader import Leadership
@@ -19,7 +22,15 @@ from natprog.settings import Settings
 from natprog.study import job_holders, search_jobs, sessions
 
 log = logging.getLogger("natprog.api")
+T = TypeVar("T")
 WATCH_SECONDS = 0.05  # how often cancel requests made through any API process are noticed
+
+
+def _transaction(factory: sessionmaker, work: Callable[[Session], T]) -> T:
+    with factory() as db:
+        result = work(db)
+        db.commit()
+        return result
 
 
 class Services:
@@ -33,11 +44,12 @@ class Services:
             else self.engine
         )
         self.read_sessions: sessionmaker = session_factory(self.read_engine)
-        # SQLite has one writer at a time: entries queue on this lock in the process instead of
-        # in SQLite's busy handler, which polls with sleeps and, under a burst, holds a pool
-        # connection per waiting request. Postgres serialises entries on a row lock instead.
-        self.entry_lock: threading.Lock | None = (
-            threading.Lock() if self.engine.dialect.name == "sqlite" else None
+        # SQLite has one writer at a time: request writes queue on this lock in the event loop,
+        # before they take a pool thread, instead of in SQLite's busy handler, where each
+        # waiting request would hold a pool thread (and a connection) while it polls.
+        # Postgres serialises writes on row locks instead (see `sessions.lock`).
+        self.write_gate: asyncio.Lock | None = (
+            asyncio.Lock() if self.engine.dialect.name == "sqlite" else None
         )
         self.admin_token = settings.resolved_admin_token()
         self.runner: JobRunner = runner or LocalProcessRunner(workers=settings.workers)
@@ -81,6 +93,22 @@ class Services:
         self.leader.release()
         self.engine.dispose()
         self.read_engine.dispose()
+
+    # -- transactions for requests -------------------------------------------------------
+    async def write(self, work: Callable[[Session], T]) -> T:
+        """Run `work(db)` as one write transaction in one thread-pool call: the database
+        session is opened, committed and closed inside that call, so no transaction (on
+        SQLite: the write lock) is ever held while the request waits for another pool
+        thread. Everything `work` wrote is committed before this returns (acknowledged =
+        durable)."""
+        if self.write_gate is None:
+            return await run_in_threadpool(_transaction, self.sessions, work)
+        async with self.write_gate:
+            return await run_in_threadpool(_transaction, self.sessions, work)
+
+    async def read(self, work: Callable[[Session], T]) -> T:
+        """As `write`, for requests that only read (on SQLite: a snapshot, no write lock)."""
+        return await run_in_threadpool(_transaction, self.read_sessions, work)
 
     # -- embeddings -----------------------------------------------------------------------
     def similarity(self, query: str, texts: list[str]) -> Mapping[str, float]:

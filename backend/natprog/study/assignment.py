@@ -29,7 +29,8 @@ from natprog.db.models import (
 )
 from natprog.study import events
 from natprog.study.config import ExperimentConfig
-from natprog.study.errors import Invalid, NotFound
+from natprog.study.errors import Conflict, Invalid, NotFound
+from natprog.study.sessions import ENDED, end_code
 
 PROLIFIC_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 WAIT_SECONDS = 15
@@ -85,7 +86,9 @@ def _free_slot(db: Session, experiment: Experiment) -> tuple[Slot | None, bool]:
             db.execute(
                 select(StudySession.condition, func.count())
                 .where(
-                    StudySession.experiment_id == experiment.id, StudySession.status != "abandoned"
+                    StudySession.experiment_id == experiment.id,
+                    StudySession.status != "abandoned",
+                    StudySession.pilot.is_(False),
                 )
                 .group_by(StudySession.condition)
             ).all()
@@ -103,35 +106,75 @@ def _free_slot(db: Session, experiment: Experiment) -> tuple[Slot | None, bool]:
 def enter(
     db: Session, experiment_id: str, prolific_pid: str, study_id: str, prolific_session_id: str
 ) -> Entry:
-    pid = _check_id("PROLIFIC_PID", prolific_pid)
-    _check_id("STUDY_ID", study_id)
-    _check_id("SESSION_ID", prolific_session_id)
+    """What a participant arriving from a Prolific link gets, in one transaction under the
+    experiment's lock: their session again (a refresh, from the same Prolific session), a
+    new lease on a free slot, or an answer to wait or leave."""
+    ids = _ProlificIds(
+        _check_id("PROLIFIC_PID", prolific_pid),
+        _check_id("STUDY_ID", study_id),
+        _check_id("SESSION_ID", prolific_session_id),
+    )
     experiment = _lock_experiment(db, experiment_id)
     config = ExperimentConfig.model_validate(experiment.config)
     participant = db.scalars(
         select(Participant).where(
-            Participant.experiment_id == experiment.id, Participant.prolific_pid == pid
+            Participant.experiment_id == experiment.id, Participant.prolific_pid == ids.pid
         )
     ).first()
     if participant is not None:
-        session = db.scalars(
-            select(StudySession)
-            .where(StudySession.participant_id == participant.id)
-            .order_by(StudySession.id.desc())
-        ).first()
-        if session is not None and session.status != "abandoned":
-            events.log(db, experiment.id, "session_resumed", {"prolific_pid": pid}, session)
-            db.commit()
-            return Entry("session", session.token, session.id, resumed=True)
-        db.commit()
-        return Entry(
-            "expired",
-            completion_code=config.no_place_code,
-            message="your session expired after a long time without activity; "
-            "thank you for your time",
-        )
+        entry = _come_back(db, experiment, config, participant, ids)
+    else:
+        entry = _closed(experiment, config) or _new_arrival(db, experiment, config, ids)
+    db.commit()
+    return entry
+
+
+@dataclass(frozen=True)
+class _ProlificIds:
+    pid: str
+    study: str
+    session: str
+
+
+def _come_back(
+    db: Session,
+    experiment: Experiment,
+    config: ExperimentConfig,
+    participant: Participant,
+    ids: _ProlificIds,
+) -> Entry:
+    """A PID seen before: its session again, but only from the Prolific session it began in.
+
+    A PID is not a secret (it is in every Prolific URL the participant opens), so the token
+    is given back only with the same SESSION_ID: anyone else who types that PID is refused.
+    """
+    session = db.scalars(
+        select(StudySession)
+        .where(StudySession.participant_id == participant.id)
+        .order_by(StudySession.id.desc())
+    ).first()
+    if session is not None and session.status != "abandoned":
+        if participant.prolific_session_id != ids.session:
+            raise Conflict(
+                "this Prolific ID is already taking part from another Prolific session "
+                "(SESSION_ID): open the study from the link in your own Prolific submission",
+                "other_prolific_session",
+            )
+        events.log(db, experiment.id, "session_resumed", {"prolific_pid": ids.pid}, session)
+        return Entry("session", session.token, session.id, resumed=True)
+    if session is None:
+        return Entry("expired", completion_code=config.no_place_code, message=ENDED["lease"])
+    return Entry(
+        "expired",
+        completion_code=end_code(session, config),
+        message=f"{ENDED.get(session.end_reason or 'lease', ENDED['lease'])}; "
+        "thank you for your time",
+    )
+
+
+def _closed(experiment: Experiment, config: ExperimentConfig) -> Entry | None:
+    """The answer when the study is not taking anyone now, or None when it is live."""
     if experiment.status == "paused":
-        db.commit()
         return Entry(
             "wait",
             retry_after=WAIT_SECONDS,
@@ -139,35 +182,47 @@ def enter(
             message="the study is paused; please wait a moment",
         )
     if experiment.status != "live":
-        db.commit()
+        # A draft or finished study: said so, and no code (nothing here is payable).
         return Entry(
             "no_place",
-            completion_code=config.no_place_code,
-            message="this study is not taking participants",
+            message="this study has not opened yet"
+            if experiment.status == "draft"
+            else "this study is closed and no longer takes participants",
         )
+    return None
+
+
+def _new_arrival(
+    db: Session, experiment: Experiment, config: ExperimentConfig, ids: _ProlificIds
+) -> Entry:
+    """A new PID in a live study: a lease on the best free slot, or wait, or no place."""
     slot, unfinished = _free_slot(db, experiment)
-    if slot is None:
-        kind = "wait" if unfinished else "no_place"
-        events.log(db, experiment.id, f"entry_{kind}", {"prolific_pid": pid})
-        db.commit()
-        if kind == "wait":
-            return Entry(
-                "wait",
-                retry_after=WAIT_SECONDS,
-                completion_code=config.no_place_code,
-                message="all places are taken right now; one may free up soon",
-            )
+    if slot is not None:
+        return _lease(db, experiment, slot, ids)
+    kind = "wait" if unfinished else "no_place"
+    events.log(db, experiment.id, f"entry_{kind}", {"prolific_pid": ids.pid})
+    if kind == "wait":
         return Entry(
-            "no_place",
+            "wait",
+            retry_after=WAIT_SECONDS,
             completion_code=config.no_place_code,
-            message="all places in this study are filled",
+            message="all places are taken right now; one may free up soon",
         )
+    return Entry(
+        "no_place",
+        completion_code=config.no_place_code,
+        message="all places in this study are filled",
+    )
+
+
+def _lease(db: Session, experiment: Experiment, slot: Slot, ids: _ProlificIds) -> Entry:
+    """The participant, their session and the slot's lease, written together."""
     now = utcnow()
     participant = Participant(
         experiment_id=experiment.id,
-        prolific_pid=pid,
-        study_id=study_id,
-        prolific_session_id=prolific_session_id,
+        prolific_pid=ids.pid,
+        study_id=ids.study,
+        prolific_session_id=ids.session,
         created_at=now,
     )
     db.add(participant)
@@ -205,7 +260,7 @@ def enter(
         experiment.id,
         "slot_leased",
         {
-            "prolific_pid": pid,
+            "prolific_pid": ids.pid,
             "slot_id": slot.id,
             "chain_id": chain.id,
             "generation": slot.generation,
@@ -213,5 +268,4 @@ def enter(
         },
         session,
     )
-    db.commit()
     return Entry("session", session.token, session.id)

@@ -26,6 +26,7 @@ from natprog.study.sessions import (
     active_job,
     config_for,
     context_for,
+    lock_id,
     record_built,
     require_task,
     touch,
@@ -169,8 +170,13 @@ def apply_outcome(db: Session, outcome: JobOutcome) -> None:
     job = db.get(PlannerJob, outcome.job_id)
     if job is None or job.status in FINAL:
         return
-    session = db.get(StudySession, job.session_id)
+    # The session first (as every writer locks it), then the job read again under it: the
+    # plan is applied to the state as the participant's last write left it.
+    session = lock_id(db, job.session_id)
     assert session is not None
+    db.refresh(job)
+    if job.status in FINAL:
+        return
     now = utcnow()
     job.status, job.result, job.error = outcome.status, outcome.result, outcome.error
     job.finished_at, job.seconds = now, outcome.seconds

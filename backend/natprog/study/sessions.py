@@ -11,11 +11,11 @@ from datetime import timedelta
 from typing import Any
 
 from sqlalchemy import select
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, object_session
 
 from natprog.craftlite import Context, State, context
 from natprog.db.models import Experiment, PlannerJob, Slot, StudySession, utcnow
-from natprog.study import events, library_store
+from natprog.study import deadlines, events, library_store, limits
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict, Invalid, Unauthorized
 from natprog.study.prolific import completion_url
@@ -40,9 +40,7 @@ UI_EVENTS = frozenset(
         "page_visible",
         "page_hidden",
         "window_resize",
-        # Run / Teach pressed but refused in the browser (no program, an incomplete one).
-        "run_refused",
-        "teach_refused",
+        "practice_run",
     }
 )
 ACTIVE_JOB = ("queued", "running")
@@ -55,6 +53,41 @@ def by_token(db: Session, token: str | None) -> StudySession:
     if session is None:
         raise Unauthorized("unknown participant token")
     return session
+
+
+def lock(db: Session, token: str | None) -> StudySession:
+    """The caller's session, read afresh under a row lock in `db`'s write transaction.
+
+    Every write to a session starts here, so two writes to one session (two tabs, a double
+    click, a job finishing, the sweeper) run one after the other, each on what the other
+    committed: Postgres holds the row (SELECT … FOR UPDATE) until the commit; SQLite's write
+    transactions begin IMMEDIATE, so the whole database is the lock. The lock ends at the
+    first commit; a function that commits and then writes again must lock again.
+    """
+    if not token:
+        raise Unauthorized("missing participant token")
+    session = db.scalars(
+        select(StudySession)
+        .where(StudySession.token == token)
+        .with_for_update()
+        .execution_options(populate_existing=True)
+    ).first()
+    if session is None:
+        raise Unauthorized("unknown participant token")
+    return session
+
+
+def lock_id(db: Session, session_id: int | None) -> StudySession | None:
+    """As `lock`, by the session's id: for writers that are not the participant (a finished
+    job, the experimenter, the lease sweeper)."""
+    if session_id is None:
+        return None
+    return db.scalars(
+        select(StudySession)
+        .where(StudySession.id == session_id)
+        .with_for_update()
+        .execution_options(populate_existing=True)
+    ).first()
 
 
 def config_for(db: Session, session: StudySession) -> ExperimentConfig:
@@ -73,9 +106,31 @@ def seconds_left(session: StudySession) -> float | None:
     return max(0.0, (session.task_ends_at - utcnow()).total_seconds())
 
 
+# Why a session ended early, as the participant is told (by `end_reason`).
+ENDED = {
+    "declined": "you chose not to take part",
+    "timed_out": "the time for this part of the study ran out",
+    "screened_out": "the comprehension check was not passed",
+    "lease": "this session expired after a long time without activity",
+    "rejected": "the experimenter withdrew this session",
+    "experimenter": "the experimenter ended this session",
+    "prolific": "this session was returned or timed out on Prolific",
+}
+
+
 def require_active(session: StudySession) -> None:
+    """The session may still change: not ended, and not past a deadline. A session found past
+    its deadline is abandoned here and then (the write is committed before the refusal), so
+    a request never extends it — not even a heartbeat."""
+    if session.status == "active":
+        db = object_session(session)
+        if db is not None:
+            late = deadlines.overdue(session, config_for(db, session), utcnow())
+            if late is not None:
+                abandon(db, session, f"deadline passed: {late.phase}", "timed_out")
     if session.status == "abandoned":
-        raise Conflict("this session expired after a long time without activity", "expired")
+        text = ENDED.get(session.end_reason or "lease", ENDED["lease"])
+        raise Conflict(f"{text[0].upper()}{text[1:]}: this session has ended", "expired")
     if session.status == "completed":
         raise Conflict("this session is finished", "finished")
 
@@ -147,13 +202,81 @@ def view(db: Session, session: StudySession) -> dict[str, Any]:
         "workspace": session.workspace,
         "workspace_rev": session.workspace_rev,
     }
-    if session.phase == "done":
-        data["completion_code"] = config.completion_code
-        data["redirect_url"] = completion_url(config.completion_code)
-    elif session.status == "abandoned":
-        data["completion_code"] = config.no_place_code
-        data["redirect_url"] = completion_url(config.no_place_code)
+    data.update(study_text(config))
+    data.update(phase_view(session, config))
+    code = end_code(session, config)
+    if code is not None:
+        data["completion_code"] = code
+        data["redirect_url"] = completion_url(code)
     return data
+
+
+# The completion code an abandoned session is shown, by why it ended (others: no place).
+END_CODES = {
+    "declined": "declined_code",
+    "timed_out": "timed_out_code",
+    "lease": "timed_out_code",
+    "screened_out": "screened_out_code",
+}
+
+
+def end_code(session: StudySession, config: ExperimentConfig) -> str | None:
+    if session.phase == "done":
+        return config.completion_code
+    if session.status == "abandoned":
+        return getattr(config, END_CODES.get(session.end_reason or "", "no_place_code"))
+    return None
+
+
+def fill(text: str, config: ExperimentConfig) -> str:
+    """The placeholders a study text may use, filled in from the config."""
+    minutes = config.session_minutes
+    values = {
+        "minutes": f"{minutes:g} minute" + ("" if minutes == 1 else "s"),
+        "goals": str(config.goals_per_generation),
+        "bonus": f"${config.bonus_per_goal:.2f}",
+        "max_bonus": f"${config.bonus_per_goal * config.goals_per_generation:.2f}",
+    }
+    for key, value in values.items():
+        text = text.replace("{" + key + "}", value)
+    return text
+
+
+def study_text(config: ExperimentConfig) -> dict[str, Any]:
+    """The experimenter's consent and instructions (Markdown) and the comprehension check,
+    without its answers."""
+    return {
+        "consent_text": fill(config.consent_text, config),
+        "ethics_reference": config.ethics_reference,
+        "contact": config.contact,
+        "data_retention": config.data_retention,
+        "instructions_text": fill(config.instructions_text, config),
+        "comprehension": [
+            {"id": q.id, "text": q.text, "options": q.options} for q in config.comprehension
+        ],
+        "comprehension_attempts": config.comprehension_attempts,
+    }
+
+
+def phase_view(session: StudySession, config: ExperimentConfig) -> dict[str, Any]:
+    """Where the session stands: its deadline, why it ended, the comprehension check."""
+    deadline = deadlines.current(session, config) if session.status == "active" else None
+    return {
+        "end_reason": session.end_reason,
+        "ended_message": None
+        if session.status != "abandoned"
+        else ENDED.get(session.end_reason or "lease", ENDED["lease"]),
+        "deadline_at": None if deadline is None else deadline.at.isoformat(),
+        "deadline_phase": None if deadline is None else deadline.phase,
+        "deadline_seconds": None
+        if deadline is None
+        else max(0.0, (deadline.at - utcnow()).total_seconds()),
+        "comprehension_passed": session.comprehension_passed or not config.comprehension,
+        "comprehension_attempts_left": max(
+            0, config.comprehension_attempts - session.comprehension_attempts
+        ),
+        "pilot": session.pilot,
+    }
 
 
 NEXT = {"consent": "instructions", "instructions": "task", "task": "questionnaire"}
@@ -174,19 +297,84 @@ def advance(db: Session, session: StudySession, to: str, agree: bool | None = No
         raise Conflict(f"cannot go from {session.phase} to {to}")
     if session.phase == "consent" and agree is not True:
         raise Invalid("consent must be given (agree: true) to take part")
+    now = utcnow()
     if to == "task":
         config = config_for(db, session)
-        now = utcnow()
+        if config.comprehension and not session.comprehension_passed:
+            raise Conflict("answer the comprehension questions first", "comprehension")
         session.task_started_at = now
         session.task_ends_at = now + timedelta(seconds=config.session_seconds)
     if to == "questionnaire":
         job = active_job(db, session)
         if job is not None:
             job.cancel_requested = True
-    previous, session.phase = session.phase, to
+    previous, session.phase, session.phase_started_at = session.phase, to, now
     events.log(db, session.experiment_id, "phase", {"from": previous, "to": to}, session)
     db.commit()
     return session
+
+
+def decline(db: Session, session: StudySession) -> StudySession:
+    """The participant does not consent: the session ends at once and the slot is free for
+    the next person; they are shown the decline code. Only before the task starts."""
+    require_active(session)
+    if session.phase not in ("consent", "instructions"):
+        raise Conflict(f"consent can be declined only before the task (phase: {session.phase})")
+    abandon(db, session, "declined consent", "declined")
+    return session
+
+
+def check_comprehension(
+    db: Session, session: StudySession, answers: dict[str, int]
+) -> dict[str, Any]:
+    """Score one attempt at the comprehension check. Passing opens the task; failing the last
+    allowed attempt screens the participant out (own code) and frees the slot."""
+    require_active(session)
+    if session.phase != "instructions":
+        raise Conflict(
+            f"the comprehension check comes after the tutorial (phase: {session.phase})",
+            "wrong_phase",
+        )
+    config = config_for(db, session)
+    if not config.comprehension:
+        raise Conflict("this experiment has no comprehension check")
+    if session.comprehension_passed:
+        return {"passed": True, "wrong": [], "attempts_left": 0, "screened_out": False}
+    known = {q.id: q for q in config.comprehension}
+    unknown = sorted(set(answers) - set(known))
+    if unknown:
+        raise Invalid(f"unknown comprehension question {unknown[0]!r}")
+    missing = [q for q in known if q not in answers]
+    if missing:
+        raise Invalid(f"answer every question: {missing[0]!r} has no answer")
+    for key, value in answers.items():
+        if not 0 <= value < len(known[key].options):
+            last = len(known[key].options) - 1
+            raise Invalid(f"answer to {key!r} must be an option from 0 to {last}")
+    wrong = [q.id for q in config.comprehension if answers[q.id] != q.answer]
+    touch(session)
+    session.comprehension_attempts += 1
+    passed = not wrong
+    session.comprehension_passed = passed
+    left = max(0, config.comprehension_attempts - session.comprehension_attempts)
+    events.log(
+        db,
+        session.experiment_id,
+        "comprehension",
+        {
+            "attempt": session.comprehension_attempts,
+            "answers": answers,
+            "wrong": wrong,
+            "passed": passed,
+        },
+        session,
+    )
+    screened = not passed and left == 0
+    if screened:  # in the same transaction as the attempt: abandon commits both
+        abandon(db, session, "failed the comprehension check", "screened_out")
+    else:
+        db.commit()
+    return {"passed": passed, "wrong": wrong, "attempts_left": left, "screened_out": screened}
 
 
 def record_ui_event(db: Session, session: StudySession, kind: str, payload: dict[str, Any]) -> None:
@@ -311,6 +499,7 @@ def dp_teach(db: Session, session: StudySession, name: str, program: list[str]) 
     library = _dp_library(db, session)
     touch(session)
     try:
+        limits.check_teach(config_for(db, session), library, session.id, steps)
         macro = library.define(
             name, steps, {"generation": session.generation, "session": session.id}
         )
@@ -354,11 +543,15 @@ def finish(db: Session, session: StudySession, answers: dict[str, Any]) -> dict[
     now = utcnow()
     session.questionnaire = clean
     session.phase, session.status, session.finished_at = "done", "completed", now
+    session.phase_started_at = now
     touch(session)
-    slot = db.get(Slot, session.slot_id)
-    assert slot is not None
-    slot.status, slot.completed_at = "completed", now
-    library_store.settle(db, session, "committed")
+    if session.pilot:  # a preview: the slot is not its own and nothing joins the library
+        library_store.settle(db, session, "discarded")
+    else:
+        slot = db.get(Slot, session.slot_id)
+        assert slot is not None
+        slot.status, slot.completed_at = "completed", now
+        library_store.settle(db, session, "committed")
     events.log(db, session.experiment_id, "questionnaire", {"answers": clean}, session)
     events.log(
         db, session.experiment_id, "session_completed", {"score": len(session.built)}, session
@@ -367,13 +560,23 @@ def finish(db: Session, session: StudySession, answers: dict[str, Any]) -> dict[
     return view(db, session)
 
 
-def abandon(db: Session, session: StudySession, reason: str) -> None:
-    """Give the slot back: the session's additions are discarded (kept as events)."""
+def abandon(
+    db: Session, session: StudySession, reason: str, end_reason: str = "experimenter"
+) -> bool:
+    """Give the slot back: the session's additions are discarded (kept as events).
+    `end_reason` (a key of ENDED) picks what the participant is told and the code shown.
+    The caller holds the session's lock (`lock`, `lock_id`); False if it had already ended."""
     if session.status != "active":
-        return
+        return False
     session.status = "abandoned"
+    session.end_reason = end_reason
     slot = db.get(Slot, session.slot_id)
-    if slot is not None and slot.session_id == session.id and slot.status == "leased":
+    if (
+        not session.pilot
+        and slot is not None
+        and slot.session_id == session.id
+        and slot.status == "leased"
+    ):
         slot.status, slot.session_id, slot.leased_at = "open", None, None
         slot.abandoned_count += 1
     library_store.settle(db, session, "discarded")
@@ -383,12 +586,20 @@ def abandon(db: Session, session: StudySession, reason: str) -> None:
         )
     ):
         job.cancel_requested = True
-    events.log(db, session.experiment_id, "session_abandoned", {"reason": reason}, session)
+    events.log(
+        db,
+        session.experiment_id,
+        "session_abandoned",
+        {"reason": reason, "end_reason": end_reason},
+        session,
+    )
     db.commit()
+    return True
 
 
 def expire_leases(db: Session) -> int:
-    """Abandon every active session idle for longer than its lease (the sweeper's job)."""
+    """Abandon every active session past a phase deadline, or idle for longer than its lease
+    (the sweeper's job): its slot reopens and its additions are discarded."""
     now = utcnow()
     expired = 0
     rows = db.execute(
@@ -396,10 +607,20 @@ def expire_leases(db: Session) -> int:
         .join(Experiment, Experiment.id == StudySession.experiment_id)
         .where(StudySession.status == "active")
     ).all()
-    for session, raw in rows:
-        lease = ExperimentConfig.model_validate(raw).lease_seconds
-        if (now - session.last_seen_at).total_seconds() > lease:
-            abandon(db, session, "lease expired")
+    for candidate, raw in rows:
+        # Read again under the row lock: a write since the query above (the questionnaire
+        # submitted, a heartbeat) wins over the sweep, and the sweep then leaves it alone.
+        session = lock_id(db, candidate.id)
+        if session is None or session.status != "active":
+            db.commit()
+            continue
+        config = ExperimentConfig.model_validate(raw)
+        late = deadlines.overdue(session, config, now)
+        if late is not None:
+            abandon(db, session, f"deadline passed: {late.phase}", "timed_out")
+            expired += 1
+        elif (now - session.last_seen_at).total_seconds() > config.lease_seconds:
+            abandon(db, session, "lease expired", "lease")
             expired += 1
     db.commit()
     return expired

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from natprog.db.models import Slot, StudySession
+from natprog.db.models import LibraryEntry, Slot
 from natprog.study import events, library_store, sessions
 from natprog.study.errors import Conflict, NotFound
 
@@ -31,36 +31,92 @@ def _view(slot: Slot) -> dict[str, Any]:
 def fail(db: Session, slot_id: int) -> dict[str, Any]:
     """End a lease now (a participant who will not come back): the slot opens again."""
     slot = _slot(db, slot_id)
-    if slot.status != "leased" or slot.session_id is None:
+    # The session's lock first, as every writer to a session takes it, then the slot read
+    # again under it: a questionnaire submitted meanwhile wins and this is refused.
+    session = sessions.lock_id(db, slot.session_id)
+    db.refresh(slot)
+    if slot.status != "leased" or session is None or slot.session_id != session.id:
         raise Conflict(f"slot {slot_id} is {slot.status}, only a leased slot can be failed")
-    session = db.get(StudySession, slot.session_id)
-    assert session is not None
-    sessions.abandon(db, session, "failed by the experimenter")
+    if not sessions.abandon(db, session, "failed by the experimenter"):
+        raise Conflict(f"the session in slot {slot_id} has already ended ({session.status})")
     return _view(slot)
 
 
-def reopen(db: Session, slot_id: int) -> dict[str, Any]:
-    """Redo the last completed generation of a chain: its session's library additions are
-    withdrawn (kept as events) and the slot opens again. Only the chain's latest completed
-    generation can be reopened, and only while nothing after it is leased, so that no later
-    session has built on what is withdrawn."""
+def repair_plan(db: Session, slot_id: int) -> dict[str, Any]:
+    """What rejecting this slot's completed session would do, in words, before doing it.
+
+    Only the chain's latest completed generation can be rejected, and only while the next
+    generation is not being played: a later participant who started from the library would
+    have built on the additions being withdrawn."""
     slot = _slot(db, slot_id)
-    if slot.status != "completed":
-        raise Conflict(f"slot {slot_id} is {slot.status}, only a completed slot can be reopened")
+    additions = 0
+    if slot.session_id is not None:
+        additions = (
+            db.scalar(
+                select(func.count(LibraryEntry.id)).where(
+                    LibraryEntry.session_id == slot.session_id,
+                    LibraryEntry.status == "committed",
+                )
+            )
+            or 0
+        )
     later = db.scalars(
-        select(Slot).where(
+        select(Slot)
+        .where(
             Slot.chain_id == slot.chain_id, Slot.generation > slot.generation, Slot.status != "open"
         )
+        .order_by(Slot.generation)
     ).first()
-    if later is not None:
-        raise Conflict(
-            f"generation {later.generation} of this chain is {later.status}: reopen that first"
+    g = slot.generation
+    if slot.status != "completed":
+        allowed, text = (
+            False,
+            f"Generation {g} is {slot.status}: only a completed one can be rejected.",
         )
-    session = db.get(StudySession, slot.session_id) if slot.session_id else None
+    elif later is not None:
+        allowed = False
+        text = (
+            f"Generation {later.generation} of this chain is {later.status} and started from "
+            f"the library generation {g} left: reject (or fail) generation {later.generation} "
+            "first, latest first."
+        )
+    else:
+        allowed = True
+        text = (
+            f"The session of generation {g} is rejected and the slot opens again for a new "
+            f"participant. Its {additions} library addition(s) are withdrawn (kept in the "
+            f"data as events). Later generations: none has started yet, so generation {g + 1} "
+            f"and after will start from the library as it was before generation {g}. The "
+            "rejected session is not approved or paid a bonus by the app."
+        )
+    return {
+        "slot_id": slot.id,
+        "generation": g,
+        "session_id": slot.session_id,
+        "allowed": allowed,
+        "additions": additions,
+        "explanation": text,
+    }
+
+
+def reopen(db: Session, slot_id: int) -> dict[str, Any]:
+    """Reject the chain's latest completed generation (see `repair_plan`): its session's
+    library additions are withdrawn (kept as events) and the slot opens again."""
+    plan = repair_plan(db, slot_id)
+    slot = _slot(db, slot_id)
+    if not plan["allowed"]:
+        raise Conflict(plan["explanation"])
+    session = sessions.lock_id(db, slot.session_id)  # as every writer to a session
     if session is not None:
         library_store.withdraw(db, session)
-        session.status = "abandoned"
-        events.log(db, slot.experiment_id, "slot_reopened", {"slot_id": slot.id}, session)
+        session.status, session.end_reason = "abandoned", "rejected"
+        events.log(
+            db,
+            slot.experiment_id,
+            "slot_reopened",
+            {"slot_id": slot.id, "additions_withdrawn": plan["additions"]},
+            session,
+        )
     slot.status, slot.session_id, slot.completed_at, slot.leased_at = "open", None, None, None
     db.commit()
     return _view(slot)

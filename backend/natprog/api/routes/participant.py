@@ -10,14 +10,11 @@ import json
 from typing import Any
 
 from fastapi import APIRouter, status
+from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
 
-from natprog.api.deps import (
-    DbDep,
-    ParticipantDep,
-    ReadDbDep,
-    ReadParticipantDep,
-    ServicesDep,
-)
+from natprog.api.deps import CallerDep, ReadDbDep, ServicesDep
+from natprog.api.ratelimit import LimitsDep
 from natprog.api.responses.common import PARTICIPANT_AUTH, Ok, errors
 from natprog.api.responses.participant import (
     DPRunResponse,
@@ -41,6 +38,7 @@ from natprog.api.schemas import (
     UiEventBody,
     WorkspaceBody,
 )
+from natprog.db.models import StudySession
 from natprog.study import assignment, events, experiments, search_jobs, sessions
 from natprog.study.errors import Invalid
 from natprog.study.prolific import completion_url
@@ -71,13 +69,12 @@ def public_info(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     response_model=EnterResponse,
     responses=errors(404, 409, 422),
 )
-def enter(experiment_id: str, body: EnterBody, db: DbDep, services: ServicesDep) -> dict[str, Any]:
-    args = (db, experiment_id, body.prolific_pid, body.study_id, body.session_id)
-    if services.entry_lock is None:
-        entry = assignment.enter(*args)
-    else:
-        with services.entry_lock:
-            entry = assignment.enter(*args)
+async def enter(experiment_id: str, body: EnterBody, services: ServicesDep) -> dict[str, Any]:
+    entry = await services.write(
+        lambda db: assignment.enter(
+            db, experiment_id, body.prolific_pid, body.study_id, body.session_id
+        )
+    )
     data: dict[str, Any] = {"status": entry.kind, "message": entry.message}
     if entry.kind == "session":
         data.update(token=entry.token, session_id=entry.session_id, resumed=entry.resumed)
@@ -96,8 +93,8 @@ def enter(experiment_id: str, body: EnterBody, db: DbDep, services: ServicesDep)
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def get_session(session: ReadParticipantDep, db: ReadDbDep) -> dict[str, Any]:
-    return sessions.view(db, session)
+async def get_session(caller: CallerDep) -> dict[str, Any]:
+    return await caller.read(sessions.view)
 
 
 @router.post(
@@ -106,9 +103,12 @@ def get_session(session: ReadParticipantDep, db: ReadDbDep) -> dict[str, Any]:
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def set_phase(body: PhaseBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
-    sessions.advance(db, session, body.phase, body.agree)
-    return sessions.view(db, session)
+async def set_phase(body: PhaseBody, caller: CallerDep) -> dict[str, Any]:
+    def work(db: Session, session: StudySession) -> dict[str, Any]:
+        sessions.advance(db, session, body.phase, body.agree)
+        return sessions.view(db, session)
+
+    return await caller.write(work)
 
 
 @router.post(
@@ -117,8 +117,8 @@ def set_phase(body: PhaseBody, session: ParticipantDep, db: DbDep) -> dict[str, 
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def finish(body: FinishBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
-    return sessions.finish(db, session, body.answers)
+async def finish(body: FinishBody, caller: CallerDep) -> dict[str, Any]:
+    return await caller.write(lambda db, session: sessions.finish(db, session, body.answers))
 
 
 @router.post(
@@ -127,9 +127,12 @@ def finish(body: FinishBody, session: ParticipantDep, db: DbDep) -> dict[str, An
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def dp_run(body: ProgramBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
-    result = sessions.dp_run(db, session, body.program)
-    return {**result, "session": sessions.view(db, session)}
+async def dp_run(body: ProgramBody, caller: CallerDep) -> dict[str, Any]:
+    def work(db: Session, session: StudySession) -> dict[str, Any]:
+        result = sessions.dp_run(db, session, body.program)
+        return {**result, "session": sessions.view(db, session)}
+
+    return await caller.write(work)
 
 
 @router.post(
@@ -138,9 +141,12 @@ def dp_run(body: ProgramBody, session: ParticipantDep, db: DbDep) -> dict[str, A
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def dp_teach(body: TeachBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
-    macro = sessions.dp_teach(db, session, body.name, body.program)
-    return {"macro": macro, "session": sessions.view(db, session)}
+async def dp_teach(body: TeachBody, caller: CallerDep) -> dict[str, Any]:
+    def work(db: Session, session: StudySession) -> dict[str, Any]:
+        macro = sessions.dp_teach(db, session, body.name, body.program)
+        return {"macro": macro, "session": sessions.view(db, session)}
+
+    return await caller.write(work)
 
 
 @router.post(
@@ -150,12 +156,14 @@ def dp_teach(body: TeachBody, session: ParticipantDep, db: DbDep) -> dict[str, A
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def submit_job(
-    body: JobBody, session: ParticipantDep, db: DbDep, services: ServicesDep
-) -> dict[str, Any]:
+async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) -> dict[str, Any]:
     similarity = services.similarity if services.settings.embeddings else None
-    job = search_jobs.submit(db, services.runner, session, body.goal, body.hint, similarity)
-    return search_jobs.view(job)
+
+    def work(db: Session, session: StudySession) -> dict[str, Any]:
+        job = search_jobs.submit(db, services.runner, session, body.goal, body.hint, similarity)
+        return search_jobs.view(job)
+
+    return await caller.write(work)
 
 
 @router.get(
@@ -164,8 +172,8 @@ def submit_job(
     responses=errors(401, 404, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def get_job(job_id: str, session: ReadParticipantDep, db: ReadDbDep) -> dict[str, Any]:
-    return search_jobs.get(db, session, job_id)
+async def get_job(job_id: str, caller: CallerDep) -> dict[str, Any]:
+    return await caller.read(lambda db, session: search_jobs.get(db, session, job_id))
 
 
 @router.post(
@@ -174,10 +182,10 @@ def get_job(job_id: str, session: ReadParticipantDep, db: ReadDbDep) -> dict[str
     responses=errors(401, 404, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def cancel_job(
-    job_id: str, session: ParticipantDep, db: DbDep, services: ServicesDep
-) -> dict[str, Any]:
-    return search_jobs.cancel(db, services.runner, session, job_id)
+async def cancel_job(job_id: str, caller: CallerDep, services: ServicesDep) -> dict[str, Any]:
+    return await caller.write(
+        lambda db, session: search_jobs.cancel(db, services.runner, session, job_id)
+    )
 
 
 @router.post(
@@ -186,23 +194,28 @@ def cancel_job(
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def suggest_goal(
-    body: HintBody, session: ParticipantDep, db: DbDep, services: ServicesDep
-) -> dict[str, Any]:
-    """The item whose name is most like the hint, for a search problem given without a goal."""
-    sessions.require_active(session)
-    if services.settings.embeddings:
+async def suggest_goal(body: HintBody, caller: CallerDep, services: ServicesDep) -> dict[str, Any]:
+    """The item whose name is most like the hint, for a search problem given without a goal.
+    The model runs before the session is locked: no write waits for it."""
+    await caller.read(lambda _db, session: sessions.require_active(session))
+    goal = await run_in_threadpool(_suggest, body.hint, services.settings.embeddings)
+
+    def work(db: Session, session: StudySession) -> dict[str, Any]:
+        sessions.require_active(session)
+        sessions.touch(session)
+        payload = {"hint": body.hint, "goal": goal}
+        events.log(db, session.experiment_id, "goal_suggested", payload, session)
+        return payload
+
+    return await caller.write(work)
+
+
+def _suggest(hint: str, embeddings: bool) -> str:
+    if embeddings:
         from natprog.embeddings import suggest_goal as by_embedding
 
-        goal = by_embedding(body.hint)
-    else:
-        goal = _by_words(body.hint)
-    sessions.touch(session)
-    events.log(
-        db, session.experiment_id, "goal_suggested", {"hint": body.hint, "goal": goal}, session
-    )
-    db.commit()
-    return {"goal": goal, "hint": body.hint}
+        return by_embedding(hint)
+    return _by_words(hint)
 
 
 def _by_words(hint: str) -> str:
@@ -219,13 +232,17 @@ def _by_words(hint: str) -> str:
 @router.post(
     "/api/session/events",
     response_model=Ok,
-    responses=errors(401, 422),
+    responses=errors(401, 422, 429),
     dependencies=PARTICIPANT_AUTH,
 )
-def ui_event(body: UiEventBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
-    if len(json.dumps(body.payload)) > MAX_EVENT_BYTES:
+async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> dict[str, Any]:
+    size = len(json.dumps(body.payload))
+    if size > MAX_EVENT_BYTES:
         raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
-    sessions.record_ui_event(db, session, body.kind, body.payload)
+    limits.take_event(caller.token or "", size)
+    await caller.write(
+        lambda db, session: sessions.record_ui_event(db, session, body.kind, body.payload)
+    )
     return {"ok": True}
 
 
@@ -235,10 +252,13 @@ def ui_event(body: UiEventBody, session: ParticipantDep, db: DbDep) -> dict[str,
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def save_workspace(body: WorkspaceBody, session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> dict[str, Any]:
     if len(json.dumps(body.workspace)) > MAX_WORKSPACE_BYTES:
         raise Invalid(f"the workspace is over {MAX_WORKSPACE_BYTES // 1000} kB")
-    return {"workspace_rev": sessions.save_workspace(db, session, body.workspace, body.base_rev)}
+    rev = await caller.write(
+        lambda db, session: sessions.save_workspace(db, session, body.workspace, body.base_rev)
+    )
+    return {"workspace_rev": rev}
 
 
 @router.post(
@@ -247,7 +267,11 @@ def save_workspace(body: WorkspaceBody, session: ParticipantDep, db: DbDep) -> d
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-def heartbeat(session: ParticipantDep, db: DbDep) -> dict[str, Any]:
+async def heartbeat(caller: CallerDep) -> dict[str, Any]:
+    return await caller.write(_heartbeat)
+
+
+def _heartbeat(db: Session, session: StudySession) -> dict[str, Any]:
     sessions.heartbeat(db, session)
     return {
         "ok": True,

@@ -1,0 +1,178 @@
+"""Writes to one session that arrive at the same moment (defects 1–4 of issue 8).
+
+Each test fires its requests from threads released by one barrier, against the real app on
+SQLite and on Postgres, and checks that what was acknowledged is what the database holds.
+"""
+
+from __future__ import annotations
+
+from sqlalchemy import select
+
+from natprog.db import make_engine, session_factory
+from natprog.db.models import Event, PlannerJob, Slot, StudySession, utcnow
+from natprog.study import sessions
+from tests.api.test_participant import dp_program, seed_library, set_session
+from tests.concurrency.conftest import ADMIN
+from tests.libraries import explosive_library
+
+N = 8
+
+
+def _rows(database_url: str, query):
+    engine = make_engine(database_url)
+    try:
+        with session_factory(engine)() as db:
+            return list(db.scalars(query))
+    finally:
+        engine.dispose()
+
+
+def _session(database_url: str, session_id: int) -> StudySession:
+    [row] = _rows(database_url, select(StudySession).where(StudySession.id == session_id))
+    return row
+
+
+def _kinds(database_url: str, session_id: int) -> list[str]:
+    return _rows(database_url, select(Event.kind).where(Event.session_id == session_id))
+
+
+def test_simultaneous_dp_runs_all_count(client, database_url, experiment, participant, fire):
+    p = participant(experiment(conditions=["dp"]), "run1")
+    state = p.start_task()
+    goal = state["goals"][0]["item"]
+    program = dp_program(state["recipe_book"], goal)
+    answers = fire([lambda: p.post("/api/session/dp/run", {"program": program})] * N)
+    ok = [a for a in answers if not isinstance(a, Exception) and a.status_code == 200]
+    assert len(ok) == N, [getattr(a, "text", a) for a in answers]
+    after = p.state()
+    assert after["submissions"] == N
+    assert after["inventory"] == {goal: N}  # every acknowledged run's result is in the state
+    assert after["score"] == 1
+    assert _kinds(database_url, p.entry["session_id"]).count("dp_run") == N
+
+
+def test_simultaneous_teaches_all_land_in_the_library(client, experiment, participant, fire):
+    p = participant(experiment(conditions=["dp"]), "teach1")
+    p.start_task()
+    calls = [
+        (lambda i=i: p.post("/api/session/dp/teach", {"name": f"m{i}", "program": ["input wood"]}))
+        for i in range(N)
+    ]
+    answers = fire(calls)
+    assert all(a.status_code == 200 for a in answers), [a.text for a in answers]
+    library = p.state()["library"]
+    assert sorted(e["name"] for e in library) == sorted(f"m{i}" for i in range(N))
+    assert len({e["id"] for e in library}) == N
+
+
+def test_two_tabs_saving_on_one_revision_exactly_one_wins(client, experiment, participant, fire):
+    p = participant(experiment(conditions=["dp"]), "tabs1")
+    calls = [
+        (
+            lambda i=i: p.client.put(
+                "/api/session/workspace",
+                json={"workspace": {"tab": i}, "base_rev": 0},
+                headers=p.headers,
+            )
+        )
+        for i in range(N)
+    ]
+    answers = fire(calls)
+    codes = sorted(a.status_code for a in answers)
+    assert codes == [200] + [409] * (N - 1), codes
+    [winner] = [i for i, a in enumerate(answers) if a.status_code == 200]
+    state = p.state()
+    assert state["workspace_rev"] == 1 and state["workspace"] == {"tab": winner}
+
+
+def test_one_search_per_participant_under_simultaneous_submits(
+    client, database_url, experiment, participant, fire
+):
+    p = participant(experiment(r=0.0, solver_timeout=60), "jobs1")
+    seed_library(database_url, p.entry["session_id"], explosive_library())  # slow searches
+    p.start_task()
+    body = {"goal": "bread", "hint": "bread please"}
+    answers = fire([lambda: p.post("/api/session/jobs", body)] * 10)
+    codes = sorted(a.status_code for a in answers)
+    assert codes == [202] + [409] * 9, codes
+    jobs = _rows(
+        database_url,
+        select(PlannerJob).where(PlannerJob.session_id == p.entry["session_id"]),
+    )
+    assert len(jobs) == 1 and p.state()["submissions"] == 1
+    job_id = jobs[0].id
+    p.post(f"/api/session/jobs/{job_id}/cancel")
+    p.wait_job(job_id, timeout=20)
+
+
+def _to_questionnaire(p) -> None:
+    p.start_task()
+    r = p.post("/api/session/phase", {"phase": "questionnaire"})
+    assert r.status_code == 200, r.text
+
+
+def _one_winner(database_url: str, session_id: int, finish, other) -> None:
+    """Finish raced `other`: exactly one is acknowledged, the loser has a 409, and the
+    database agrees with the winner."""
+    session = _session(database_url, session_id)
+    [slot] = _rows(database_url, select(Slot).where(Slot.id == session.slot_id))
+    kinds = _kinds(database_url, session_id)
+    assert not ("session_completed" in kinds and "session_abandoned" in kinds), kinds
+    if finish.status_code == 200:
+        assert other.status_code == 409 if hasattr(other, "status_code") else other == 0
+        assert session.status == "completed" and slot.status == "completed"
+        assert slot.session_id == session_id
+    else:
+        assert finish.status_code == 409, finish.text
+        assert "expired" in finish.text or "ended" in finish.text, finish.text
+        if hasattr(other, "status_code"):
+            assert other.status_code == 200, other.text
+        else:
+            assert other == 1
+        assert session.status == "abandoned" and slot.status == "open"
+        assert slot.session_id is None
+
+
+def test_finish_racing_fail_slot_exactly_one_wins(
+    client, database_url, experiment, participant, fire
+):
+    exp = experiment(batches=3)
+    for k in range(5):
+        p = participant(exp, f"race{k}")
+        _to_questionnaire(p)
+        sid = p.entry["session_id"]
+        slot_id = _session(database_url, sid).slot_id
+        finish, fail = fire(
+            [
+                lambda p=p: p.post("/api/session/finish", {"answers": {}}),
+                lambda slot_id=slot_id: client.post(
+                    f"/api/admin/slots/{slot_id}/fail", headers=ADMIN
+                ),
+            ]
+        )
+        _one_winner(database_url, sid, finish, fail)
+
+
+def test_finish_racing_the_lease_sweeper_exactly_one_wins(
+    client, database_url, experiment, participant, fire
+):
+    exp = experiment(batches=3)
+    engine = make_engine(database_url)
+    factory = session_factory(engine)
+
+    def sweep() -> int:
+        with factory() as db:
+            return sessions.expire_leases(db)
+
+    try:
+        for k in range(5):
+            p = participant(exp, f"sweep{k}")
+            _to_questionnaire(p)
+            sid = p.entry["session_id"]
+            set_session(database_url, sid, last_seen_at=utcnow().replace(year=2000))
+            finish, swept = fire(
+                [lambda p=p: p.post("/api/session/finish", {"answers": {}}), sweep]
+            )
+            _one_winner(database_url, sid, finish, swept)
+    finally:
+        engine.dispose()
