@@ -160,8 +160,12 @@ def load_config(path: Path) -> ExperimentConfig:
 def _urls(experiment_id: str) -> dict[str, str]:
     from natprog.settings import get_settings
     from natprog.study.prolific import participant_url
+    from natprog.study.public_url import local_warning
 
     base = get_settings().public_base_url.rstrip("/")
+    warning = local_warning(base)
+    if warning:
+        typer.echo(f"warning: {warning}", err=True)
     return {
         "participant_url": participant_url(base, experiment_id),
         "admin_url": f"{base}/admin/experiments/{experiment_id}",
@@ -207,17 +211,28 @@ def launch_command(
     batches: Annotated[
         int, typer.Option("--batches", help="Batches to add (one chain per condition).")
     ],
+    conditions: Annotated[
+        str | None,
+        typer.Option(
+            "--conditions",
+            help="These batches' own condition set, e.g. ds,np (default: all the experiment's).",
+        ),
+    ] = None,
+    draft: Annotated[
+        bool, typer.Option("--draft", help="Keep a draft a draft (to pilot it first).")
+    ] = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Add batches of seed-matched chains and make the experiment live."""
     from natprog.study import experiments
 
+    chosen = None if conditions is None else [c.strip().lower() for c in conditions.split(",")]
     with database() as db:
         experiment = experiments.get(db, experiment_id)
-        added = experiments.launch(db, experiment, batches)
+        added = experiments.launch(db, experiment, batches, chosen, live=not draft)
         config = experiments.config_of(experiment)
         status = experiment.status
-    chains = len(added) * len(config.conditions)
+    chains = len(added) * len(chosen or config.conditions)
     indices = [b.index for b in added]
     if as_json:
         print_json({"id": experiment_id, "status": status, "batches": indices, "chains": chains})
