@@ -9,6 +9,7 @@ Library entries keep the generation and session that added them; a session's add
 from __future__ import annotations
 
 from datetime import UTC, datetime
+from enum import StrEnum
 from typing import Any
 
 from sqlalchemy import (
@@ -25,9 +26,19 @@ from sqlalchemy import (
     TypeDecorator,
     UniqueConstraint,
 )
+from sqlalchemy import Enum as SAEnum
 from sqlalchemy.orm import Mapped, mapped_column, relationship
 
 from natprog.db.base import Base
+from natprog.study.states import (
+    Condition,
+    ExperimentStatus,
+    JobStatus,
+    LibraryStatus,
+    Phase,
+    SessionStatus,
+    SlotStatus,
+)
 
 # BIGINT keys on Postgres, INTEGER on SQLite (where only INTEGER PRIMARY KEY autoincrements).
 Id = BigInteger().with_variant(Integer(), "sqlite")
@@ -51,6 +62,20 @@ class UTCDateTime(TypeDecorator[datetime]):
         return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
 
 
+def state(enum: type[StrEnum], length: int = 16) -> SAEnum:
+    """A column holding one of `enum`'s values: a VARCHAR on every database (no database enum
+    type and no CHECK, so adding a state needs no migration), read back as the enum's
+    members; writing a string that is not one of them fails before it reaches the row."""
+    return SAEnum(
+        enum,
+        native_enum=False,
+        create_constraint=False,
+        length=length,
+        validate_strings=True,
+        values_callable=lambda members: [m.value for m in members],
+    )
+
+
 def utcnow() -> datetime:
     return datetime.now(UTC)
 
@@ -61,7 +86,9 @@ class Experiment(Base):
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
     name: Mapped[str] = mapped_column(String(200))
     config: Mapped[dict[str, Any]] = mapped_column(JSON)
-    status: Mapped[str] = mapped_column(String(16), default="draft")  # draft|live|paused|finished
+    status: Mapped[ExperimentStatus] = mapped_column(
+        state(ExperimentStatus), default=ExperimentStatus.DRAFT
+    )
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())
 
     batches: Mapped[list[Batch]] = relationship(back_populates="experiment", order_by="Batch.index")
@@ -87,7 +114,7 @@ class Chain(Base):
     id: Mapped[int] = mapped_column(Id, primary_key=True, autoincrement=True)
     experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
     batch_id: Mapped[int] = mapped_column(ForeignKey("batches.id"))
-    condition: Mapped[str] = mapped_column(String(8))  # dp | ds | np
+    condition: Mapped[Condition] = mapped_column(state(Condition, 8))
 
     batch: Mapped[Batch] = relationship(back_populates="chains")
     slots: Mapped[list[Slot]] = relationship(back_populates="chain", order_by="Slot.generation")
@@ -104,7 +131,7 @@ class Slot(Base):
     experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
     generation: Mapped[int] = mapped_column(Integer)
     seed: Mapped[int] = mapped_column(BigInteger)
-    status: Mapped[str] = mapped_column(String(16), default="open")  # open|leased|completed
+    status: Mapped[SlotStatus] = mapped_column(state(SlotStatus), default=SlotStatus.OPEN)
     session_id: Mapped[int | None] = mapped_column(Id, nullable=True)  # the current lease
     leased_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
     completed_at: Mapped[datetime | None] = mapped_column(UTCDateTime(), nullable=True)
@@ -137,10 +164,12 @@ class StudySession(Base):
     slot_id: Mapped[int] = mapped_column(ForeignKey("slots.id"), index=True)
     chain_id: Mapped[int] = mapped_column(ForeignKey("chains.id"), index=True)
     generation: Mapped[int] = mapped_column(Integer)
-    condition: Mapped[str] = mapped_column(String(8))
+    condition: Mapped[Condition] = mapped_column(state(Condition, 8))
     seed: Mapped[int] = mapped_column(BigInteger)
-    status: Mapped[str] = mapped_column(String(16), default="active")  # active|completed|abandoned
-    phase: Mapped[str] = mapped_column(String(16), default="consent")
+    status: Mapped[SessionStatus] = mapped_column(
+        state(SessionStatus), default=SessionStatus.ACTIVE
+    )
+    phase: Mapped[Phase] = mapped_column(state(Phase), default=Phase.CONSENT)
     state: Mapped[dict[str, Any]] = mapped_column(JSON)
     built: Mapped[list[str]] = mapped_column(JSON)
     submissions: Mapped[int] = mapped_column(Integer, default=0)
@@ -193,8 +222,10 @@ class LibraryEntry(Base):
     chain_id: Mapped[int] = mapped_column(ForeignKey("chains.id"))
     session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id"), index=True)
     generation: Mapped[int] = mapped_column(Integer)
-    system: Mapped[str] = mapped_column(String(8))
-    status: Mapped[str] = mapped_column(String(16), default="staged")  # staged|committed|discarded
+    system: Mapped[Condition] = mapped_column(state(Condition, 8))
+    status: Mapped[LibraryStatus] = mapped_column(
+        state(LibraryStatus), default=LibraryStatus.STAGED
+    )
     entry: Mapped[dict[str, Any]] = mapped_column(JSON)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())
 
@@ -207,12 +238,10 @@ class PlannerJob(Base):
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
     experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)
     session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id"), index=True)
-    status: Mapped[str] = mapped_column(
-        String(16), index=True
-    )  # queued|running|solved|failed|timeout|cancelled|error
+    status: Mapped[JobStatus] = mapped_column(state(JobStatus), index=True)
     goal: Mapped[str] = mapped_column(String(32))
     hint: Mapped[str] = mapped_column(Text)
-    system: Mapped[str] = mapped_column(String(8))
+    system: Mapped[Condition] = mapped_column(state(Condition, 8))
     proposer: Mapped[str] = mapped_column(String(16))
     cancel_requested: Mapped[bool] = mapped_column(Boolean, default=False)
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
