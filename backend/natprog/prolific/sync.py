@@ -22,11 +22,12 @@ from natprog.db.models import (
     StudySession,
     utcnow,
 )
-from natprog.prolific.client import ProlificClient
+from natprog.prolific.client import ProlificClient, ProlificError
 from natprog.prolific.places import target_places
 from natprog.study import events, sessions
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict, NotFound
+from natprog.study.states import SessionStatus
 
 log = logging.getLogger("natprog.prolific")
 
@@ -94,7 +95,7 @@ def apply_status(
         session,
     )
     freed = None
-    if status in FREES_SLOT and session is not None and session.status == "active":
+    if status in FREES_SLOT and session is not None and session.status == SessionStatus.ACTIVE:
         freed = session.id
         sessions.abandon(db, session, "prolific")  # commits
     db.commit()
@@ -115,7 +116,7 @@ def approve(db: Session, client: ProlificClient, experiment_id: str) -> int:
                 ProlificSubmission.status == "AWAITING REVIEW",
                 ProlificSubmission.excluded.is_(False),
                 ProlificSubmission.approved_at.is_(None),
-                StudySession.status == "completed",
+                StudySession.status == SessionStatus.COMPLETED,
             )
         )
         .scalars()
@@ -167,7 +168,18 @@ def update_places(
         statuses = {s.id: s.status for s in client.submissions(study.study_id)}
     places = target_places(db, experiment_id, statuses)
     if places != study.places and study.status != "COMPLETED":
-        client.set_places(study.study_id, places)
+        try:
+            client.set_places(study.study_id, places)
+        except ProlificError as err:
+            if err.status is None or err.status >= 500:
+                raise
+            # Refused (e.g. below the places taken): keep polling; say so in the events.
+            log.warning("Prolific kept %d places instead of %d: %s", study.places, places, err)
+            events.log(
+                db, experiment_id, "prolific_places_refused", {"to": places, "why": err.message}
+            )
+            db.commit()
+            return study.places
         events.log(db, experiment_id, "prolific_places", {"from": study.places, "to": places})
         study.places = places
     db.commit()

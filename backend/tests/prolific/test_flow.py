@@ -151,3 +151,18 @@ def test_faults_429_500_and_timeouts_are_retried(study, fake) -> None:
     fake.state.faults += [Fault(status=429), Fault(status=500, path="/api/v1/studies/")]
     assert s.publish()["status"] == "ACTIVE"
     assert fake.state.faults == []
+
+
+def test_places_prolific_refuses_are_logged_and_the_sync_goes_on(study, fake) -> None:
+    s = study(batches=1, generations=2)
+    s.publish()
+    sub, a = s.join("PIDA")
+    s.complete(a, built=[])
+    fake.set_status(sub, "AWAITING REVIEW")
+    fake.state.faults.append(
+        Fault(status=400, path=f"/api/v1/studies/{s.study_id}/", method="PATCH")
+    )
+    report = s.sync()  # generation 2 opened: 2 places wanted, Prolific refuses
+    assert report["changed"] == 1 and report["places"] == 1
+    assert s.sync()["places"] == 2  # the next poll tries again
+    assert s.remote()["total_available_places"] == 2
