@@ -26,6 +26,11 @@ class Settings(BaseSettings):
     sweep_seconds: float = Field(default=15.0, gt=0, alias="NATPROG_SWEEP_SECONDS")
     # Off in tests that do not need the model: the distance proposer then falls back to naive.
     embeddings: bool = Field(default=True, alias="NATPROG_EMBEDDINGS")
+    # Planner searches on RQ workers (`natprog worker`) over this Redis; unset: a local pool.
+    queue_url: str = Field(default="", alias="NATPROG_QUEUE_URL")
+    # How much lower than the API's the planner workers' CPU priority is (os.nice), so that a
+    # machine running both keeps answering participants while searches run.
+    worker_nice: int = Field(default=10, ge=0, le=19, alias="NATPROG_WORKER_NICE")
     # Prolific's API (natprog.prolific): on when a token is set.
     prolific_token: str = Field(default="", alias="NATPROG_PROLIFIC_TOKEN")
     prolific_api_url: str = Field(

@@ -17,7 +17,7 @@ from starlette.concurrency import run_in_threadpool
 from natprog.db import make_engine, session_factory
 from natprog.db.leader import Leadership
 from natprog.db.models import PlannerJob, StudySession, utcnow
-from natprog.jobs import JobRunner, LocalProcessRunner
+from natprog.jobs import JobRunner, make_runner
 from natprog.settings import Settings
 from natprog.study import job_holders, search_jobs, sessions
 
@@ -52,7 +52,7 @@ class Services:
             asyncio.Lock() if self.engine.dialect.name == "sqlite" else None
         )
         self.admin_token = settings.resolved_admin_token()
-        self.runner: JobRunner = runner or LocalProcessRunner(workers=settings.workers)
+        self.runner: JobRunner = runner or make_runner(settings.queue_url, settings.workers)
         # Periodic tasks that must run once across API processes run only in the leader.
         self.leader = Leadership(self.engine)
         self._stop = threading.Event()
@@ -145,16 +145,21 @@ class Services:
             try:
                 with self.sessions() as db:
                     job_holders.beat(db, self.runner.holder, self.runner.active())
-                    if self.leader.held():
-                        n = job_holders.fail_orphans(db, job_holders.STALE)
-                        if n:
-                            log.warning("marked %d jobs of stopped processes as lost", n)
-            except Exception:
+            except Exception:  # e.g. Redis down: its queued jobs then end as lost
                 log.exception("job heartbeat failed")
 
     def _watch_loop(self) -> None:
         """Relay cancel requests made through any API process, and time running out, to the
         runner."""
+            if not self.leader.held():
+                continue
+            try:
+                with self.sessions() as db:
+                    n = job_holders.fail_orphans(db, job_holders.STALE)
+                if n:
+                    log.warning("marked %d jobs of stopped processes as lost", n)
+            except Exception:
+                log.exception("lost-job sweep failed")
         while not self._stop.wait(WATCH_SECONDS):
             active = self.runner.active()
             if not active:

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from natprog.cli.common import app, stdout
+
+if TYPE_CHECKING:
+    from natprog.settings import Settings
 
 REPO = Path(__file__).resolve().parents[3]
 DEMO_CONFIG = {
@@ -74,10 +78,9 @@ def _demo_experiment(base_url: str) -> None:
             experiment = experiments.create(db, ExperimentConfig.model_validate(DEMO_CONFIG))
             experiments.launch(db, experiment, 1)
             stdout().print(f"created demo experiment {experiment.id} with 1 batch")
-        token = settings.resolved_admin_token()
         base = base_url.rstrip("/")
         # Plain prints: URLs must stay on one line to be copied, whatever the terminal width.
-        print(f"admin token:     {token}")
+        print(f"admin token:     {_token_line(settings)}")
         print(f"admin console:   {base}/admin")
         print(
             f"participant URL: {base}/study/{experiment.id}"
@@ -85,6 +88,17 @@ def _demo_experiment(base_url: str) -> None:
         )
         print(f"API docs:        {base}/docs", flush=True)
     engine.dispose()
+
+
+def _token_line(settings: Settings) -> str:
+    """The admin token itself only on a terminal: a server's output is usually its log
+    (docker, systemd), which is kept and read far more widely than the token should be."""
+    token = settings.resolved_admin_token()
+    if settings.admin_token:
+        return "the one in NATPROG_ADMIN_TOKEN"
+    if sys.stdout.isatty():
+        return token
+    return f"in {settings.data_dir / 'admin_token'} (not printed: this output may be a log)"
 
 
 @app.command("serve")
@@ -98,6 +112,15 @@ def serve_command(
         bool,
         typer.Option("--demo", help="Create a demo experiment when there is none; print URLs."),
     ] = False,
+    processes: Annotated[
+        int,
+        typer.Option(
+            "--processes",
+            min=1,
+            max=64,
+            help="API processes sharing the port (Postgres only; searches then need a queue).",
+        ),
+    ] = 1,
 ) -> None:
     """Start the study server (API and, when built, the web app)."""
     import uvicorn
@@ -106,9 +129,47 @@ def serve_command(
     from natprog.settings import get_settings
 
     settings = get_settings()
+    if processes > 1 and not settings.database_url.startswith("postgresql"):
+        raise typer.BadParameter(
+            "several API processes need Postgres (set DATABASE_URL=postgresql+psycopg://…): "
+            "SQLite takes one writer at a time and each process would run its own sweeps",
+            param_hint="--processes",
+        )
     if run_migrations:
         migrate(settings.database_url)
     if demo:
         explicit = "NATPROG_PUBLIC_URL" in os.environ
         _demo_experiment(settings.public_base_url if explicit else f"http://{host}:{port}")
+    if processes > 1:
+        # Each process builds its own app (and job runner) from the environment.
+        uvicorn.run(
+            "natprog.api.main:create_app",
+            factory=True,
+            workers=processes,
+            host=host,
+            port=port,
+            log_level="info",
+        )
+        return
     uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
+
+
+@app.command("worker")
+def worker_command(
+    processes: Annotated[
+        int,
+        typer.Option("--processes", min=1, max=256, help="Worker processes: one search each."),
+    ] = 1,
+) -> None:
+    """Run planner workers for the RQ queue at NATPROG_QUEUE_URL (any machine that reaches
+    the queue and the database); each process runs one search at a time."""
+    from natprog.settings import get_settings
+
+    if not get_settings().queue_url:
+        raise typer.BadParameter(
+            "set NATPROG_QUEUE_URL=redis://host:6379/0, the queue the API puts searches on",
+            param_hint="NATPROG_QUEUE_URL",
+        )
+    from natprog.study.queue_worker import run_workers
+
+    run_workers(processes)

@@ -1,11 +1,30 @@
 """Planner jobs for the study server: searches run in worker processes, reported once each.
 
 The server depends on `JobRunner`, `PlanRequest` and `JobOutcome` only; `LocalProcessRunner`
-is today's implementation (a local process pool), to be swapped for a distributed queue.
+(a local process pool) is the embedded default, `RqRunner` (`rq_runner.py`, RQ over Redis)
+the distributed one.
 Nothing here imports the web, database or embedding stacks, so workers start fast.
 """
 
 from natprog.jobs.local import LocalProcessRunner
-from natprog.jobs.runner import STATUSES, JobOutcome, JobRunner, PlanRequest
+from natprog.jobs.runner import STATUSES, JobOutcome, JobRunner, PlanRequest, RunnerUnavailable
 
-__all__ = ["STATUSES", "JobOutcome", "JobRunner", "LocalProcessRunner", "PlanRequest"]
+__all__ = [
+    "STATUSES",
+    "JobOutcome",
+    "JobRunner",
+    "LocalProcessRunner",
+    "PlanRequest",
+    "RunnerUnavailable",
+    "make_runner",
+]
+
+
+def make_runner(queue_url: str, workers: int) -> JobRunner:
+    """The runner the settings ask for: RQ over Redis when a queue URL is set, else a local
+    pool of `workers` processes. (RQ is imported only when used.)"""
+    if queue_url:
+        from natprog.jobs.rq_runner import RqRunner
+
+        return RqRunner(queue_url)
+    return LocalProcessRunner(workers=workers)

@@ -15,9 +15,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
+from natprog.study.states import FINAL_JOB
+
 # "solved", "failed", "timeout" and "cancelled" are the search's own verdicts; "error" means
 # no verdict: the request was invalid, the planner raised, or the worker died.
-STATUSES: tuple[str, ...] = ("solved", "failed", "timeout", "cancelled", "error")
+STATUSES: tuple[str, ...] = FINAL_JOB
 
 
 def process_name(kind: str) -> str:
@@ -64,6 +66,10 @@ class JobOutcome:
     error: str | None
     worker_pid: int | None
     seconds: float
+
+
+class RunnerUnavailable(RuntimeError):
+    """The runner cannot take jobs right now (its queue is unreachable); nothing was queued."""
 
 
 @runtime_checkable

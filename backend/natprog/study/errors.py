@@ -32,3 +32,9 @@ class Forbidden(StudyError):
 
 class Unauthorized(StudyError):
     status = 401
+
+
+class Unavailable(StudyError):
+    """A service the request needs (the search queue) is down; nothing was changed."""
+
+    status = 503

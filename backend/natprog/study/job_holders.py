@@ -18,13 +18,12 @@ from sqlalchemy.orm import Session
 
 from natprog.db.models import PlannerJob, StudySession, utcnow
 from natprog.study import events
-from natprog.study.sessions import ACTIVE_JOB
+from natprog.study.states import ACTIVE_JOB, JobStatus
 
-QUEUED_HOLDER = "rq:queued"
 # A holder beats every HEARTBEAT seconds; one silent for STALE seconds is presumed dead. With
 # the sweep also every HEARTBEAT seconds, a dead holder's jobs end within STALE + 2 HEARTBEAT.
 HEARTBEAT = 1.0
-STALE = 4.0
+STALE = 3.0
 LOST = "the search was lost: the process running it stopped"
 
 
@@ -41,6 +40,45 @@ def beat(db: Session, owner: str, job_ids: Iterable[str] | None = None) -> int:
     return n
 
 
+def claim(db: Session, job_id: str, owner: str) -> bool:
+    """Take a queued job for `owner` (an RQ worker): running, held and alive from now on.
+
+    False if it is no longer queued (cancelled, failed as lost, or taken by another worker:
+    exactly one claim wins, by the conditional update). A job whose cancel was asked for
+    while it waited is finished as cancelled here instead of being run.
+    """
+    now = utcnow()
+    won = db.execute(
+        update(PlannerJob)
+        .where(
+            PlannerJob.id == job_id,
+            PlannerJob.status == JobStatus.QUEUED,
+            PlannerJob.cancel_requested.is_(False),
+        )
+        .values(status=JobStatus.RUNNING, owner=owner, heartbeat_at=now, started_at=now)
+    ).rowcount
+    db.commit()
+    if not won:
+        job = db.get(PlannerJob, job_id)
+        if job is not None and job.status == JobStatus.QUEUED and job.cancel_requested:
+            finish(db, job, "cancelled", None)
+    return bool(won)
+
+
+def beat_and_check(db: Session, job_id: str, owner: str) -> bool | None:
+    """A running worker's heartbeat on its job: True if a cancel was asked for (the fallback
+    when Redis cannot deliver it), None if the job is no longer this worker's."""
+    n = db.execute(
+        update(PlannerJob)
+        .where(PlannerJob.id == job_id, PlannerJob.owner == owner)
+        .where(PlannerJob.status.in_(ACTIVE_JOB))
+        .values(heartbeat_at=utcnow())
+    ).rowcount
+    cancel = db.scalar(select(PlannerJob.cancel_requested).where(PlannerJob.id == job_id))
+    db.commit()
+    return bool(cancel) if n else None
+
+
 def is_orphan(job: PlannerJob, stale: float, now: datetime | None = None) -> bool:
     """An unfinished job whose holder has not been heard of for `stale` seconds."""
     if job.status not in ACTIVE_JOB:
@@ -49,7 +87,7 @@ def is_orphan(job: PlannerJob, stale: float, now: datetime | None = None) -> boo
     return seen < (now or utcnow()) - timedelta(seconds=stale)
 
 
-def finish(db: Session, job: PlannerJob, status: str, error: str) -> bool:
+def finish(db: Session, job: PlannerJob, status: str, error: str | None) -> bool:
     """End an unfinished job without its holder, once: a conditional update, so that two
     processes (or the holder's own late outcome) cannot both end it. Commits."""
     now = utcnow()
@@ -60,13 +98,10 @@ def finish(db: Session, job: PlannerJob, status: str, error: str) -> bool:
     ).rowcount
     if won:
         session = db.get(StudySession, job.session_id)
-        events.log(
-            db,
-            job.experiment_id,
-            "job_finished",
-            {"job_id": job.id, "status": status, "error": error},
-            session,
-        )
+        payload = {"job_id": job.id, "status": status}
+        if error:
+            payload["error"] = error
+        events.log(db, job.experiment_id, "job_finished", payload, session)
     db.commit()
     db.refresh(job)
     return bool(won)
@@ -86,4 +121,4 @@ def fail_orphans(db: Session, stale: float) -> int:
             )
         )
     )
-    return sum(finish(db, job, "error", LOST) for job in candidates)
+    return sum(finish(db, job, JobStatus.ERROR, LOST) for job in candidates)

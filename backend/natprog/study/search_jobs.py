@@ -18,11 +18,10 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from natprog.craftlite import ExecutionError, State, parse_action, require_craftable, run
 from natprog.db.models import PlannerJob, StudySession, utcnow
-from natprog.jobs import JobOutcome, JobRunner, PlanRequest
+from natprog.jobs import JobOutcome, JobRunner, PlanRequest, RunnerUnavailable
 from natprog.study import events, job_holders, library_store
-from natprog.study.errors import Conflict, Invalid, NotFound
+from natprog.study.errors import Conflict, Invalid, NotFound, Unavailable
 from natprog.study.sessions import (
-    ACTIVE_JOB,
     active_job,
     config_for,
     context_for,
@@ -31,10 +30,11 @@ from natprog.study.sessions import (
     require_task,
     touch,
 )
+from natprog.study.states import ACTIVE_JOB, FINAL_JOB, JobStatus, Phase, SessionStatus
 from natprog.systems import DSLibrary, NPLibrary, PlanNode, check_hint
 
 Similarity = Callable[[str, list[str]], Mapping[str, float]]
-FINAL = ("solved", "failed", "timeout", "cancelled", "error")
+FINAL = FINAL_JOB
 
 
 def _check(session: StudySession, goal: str, hint: str) -> tuple[str, str]:
@@ -71,7 +71,7 @@ def submit(
         id=secrets.token_hex(8),
         experiment_id=session.experiment_id,
         session_id=session.id,
-        status="queued",
+        status=JobStatus.QUEUED,
         goal=goal,
         hint=hint,
         system=session.condition,
@@ -89,21 +89,29 @@ def submit(
         session,
     )
     db.commit()
-    runner.submit(
-        PlanRequest(
-            job_id=job.id,
-            system=session.condition,
-            library=library.to_json(),
-            book_choice=ctx.book.choice,
-            state=session.state,
-            goal=goal,
-            hint=hint,
-            proposer=job.proposer,
-            similarity=scores,
-            timeout=min(config.solver_timeout, max(1.0, _seconds_left(session))),
-            max_len=config.max_len,
-        )
+    request = PlanRequest(
+        job_id=job.id,
+        system=session.condition,
+        library=library.to_json(),
+        book_choice=ctx.book.choice,
+        state=session.state,
+        goal=goal,
+        hint=hint,
+        proposer=job.proposer,
+        similarity=scores,
+        timeout=min(config.solver_timeout, max(1.0, _seconds_left(session))),
+        max_len=config.max_len,
     )
+    try:
+        runner.submit(request)
+    except RunnerUnavailable as err:
+        # Recorded as an error (the participant may search again as soon as it is back).
+        job_holders.finish(db, job, "error", f"the search could not be queued: {err}")
+        raise Unavailable(
+            "searches are unavailable for a moment (the search queue is unreachable): "
+            "please try again in a minute",
+            "queue_unavailable",
+        ) from None
     return job
 
 
@@ -151,17 +159,20 @@ def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -
         touch(session)
         events.log(db, session.experiment_id, "job_cancel_requested", {"job_id": job.id}, session)
         db.commit()
-        runner.cancel(job.id)
+        if runner.cancel(job.id):
+            db.refresh(job)  # a runner may finish a queued job at once (in its own session)
     if job_holders.is_orphan(job, job_holders.STALE):
-        job_holders.finish(db, job, "cancelled", "cancelled: the process running it had stopped")
+        job_holders.finish(
+            db, job, JobStatus.CANCELLED, "cancelled: the process running it had stopped"
+        )
     return view(job)
 
 
 def mark_running(db: Session, job_id: str) -> None:
     """A job the runner has started: shown as running rather than queued."""
     job = db.get(PlannerJob, job_id)
-    if job is not None and job.status == "queued":
-        job.status, job.started_at = "running", utcnow()
+    if job is not None and job.status == JobStatus.QUEUED:
+        job.status, job.started_at = JobStatus.RUNNING, utcnow()
         db.commit()
 
 
@@ -188,7 +199,7 @@ def apply_outcome(db: Session, outcome: JobOutcome) -> None:
     }
     if outcome.error:
         payload["error"] = outcome.error
-    if outcome.status == "solved" and outcome.result is not None:
+    if outcome.status == JobStatus.SOLVED and outcome.result is not None:
         payload.update(_apply_plan(db, session, job, outcome.result))
     events.log(db, session.experiment_id, "job_finished", payload, session)
     db.commit()
@@ -197,7 +208,11 @@ def apply_outcome(db: Session, outcome: JobOutcome) -> None:
 def _apply_plan(
     db: Session, session: StudySession, job: PlannerJob, result: dict[str, Any]
 ) -> dict[str, Any]:
-    if session.status != "active" or session.phase != "task" or _seconds_left(session) < -1.0:
+    if (
+        session.status != SessionStatus.ACTIVE
+        or session.phase != Phase.TASK
+        or _seconds_left(session) < -1.0
+    ):
         return {"applied": False, "reason": "the task had ended when the plan was found"}
     config = config_for(db, session)
     ctx = context_for(session, config)
@@ -205,7 +220,10 @@ def _apply_plan(
     try:
         after = run(ctx.book, before, [parse_action(a) for a in result["actions"]])
     except (ExecutionError, ValueError) as err:
-        job.status, job.error = "error", f"the plan does not run on the current state: {err}"
+        job.status, job.error = (
+            JobStatus.ERROR,
+            f"the plan does not run on the current state: {err}",
+        )
         return {"applied": False, "reason": job.error}
     session.state = after.to_json()
     built = record_built(session, ctx, before, after)

@@ -33,6 +33,7 @@ from tests.api.conftest import (  # noqa: F401 -- the study server's fixtures, f
     participant,
     server,
 )
+from tests.jobs.rq_fixtures import pg_url  # noqa: F401 -- fixture
 from tests.libraries import explosive_library, taught_library
 
 TAUGHT_BOOK = book(1, 0.5)

@@ -1,0 +1,169 @@
+"""Real Redis, real `natprog worker` processes and the real app with the RQ runner.
+
+Redis is the one at 127.0.0.1:6379; these tests use its databases 1–4 (the scale-out tests'
+share) and flush the one they use. Workers are `natprog worker` subprocesses with the test's
+DATABASE_URL and NATPROG_QUEUE_URL, killed (with their work horses) afterwards.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from datetime import timedelta
+from pathlib import Path
+
+import psutil
+import pytest
+from fastapi.testclient import TestClient
+from redis import Redis
+from rq import Worker
+
+from natprog.api.main import create_app
+from natprog.db import make_engine, session_factory
+from natprog.db.models import PlannerJob, StudySession, utcnow
+from natprog.jobs.rq_runner import HOLDER, QUEUE
+from tests.api.conftest import ADMIN, Participant, make_settings
+from tests.dbs import fresh_database, postgres_reachable
+
+BACKEND = Path(__file__).resolve().parents[2]
+REDIS_HOST = "redis://127.0.0.1:6379"
+
+
+def redis_db(number: int) -> Iterator[str]:
+    assert 1 <= number <= 4, "the scale-out tests own Redis databases 1-4"
+    url = f"{REDIS_HOST}/{number}"
+    r = Redis.from_url(url)
+    r.flushdb()
+    yield url
+    r.flushdb()
+    r.close()
+
+
+class Workers:
+    """A `natprog worker --processes N` pool running as a subprocess."""
+
+    def __init__(self, database_url: str, queue_url: str, processes: int = 2) -> None:
+        env = os.environ | {
+            "DATABASE_URL": database_url,
+            "NATPROG_QUEUE_URL": queue_url,
+            "PYTHONPATH": str(BACKEND),
+        }
+        self.queue_url = queue_url
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "natprog.cli", "worker", "--processes", str(processes)],
+            cwd=BACKEND,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+        self.wait_for(processes)
+
+    def names(self) -> list[Worker]:
+        with Redis.from_url(self.queue_url) as r:
+            return [w for w in Worker.all(connection=r) if QUEUE in w.queue_names()]
+
+    def wait_for(self, n: int, timeout: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout
+        while len(self.names()) < n:
+            assert self.proc.poll() is None, "the worker pool exited"
+            assert time.monotonic() < deadline, f"{n} workers did not start"
+            time.sleep(0.1)
+
+    def stop(self) -> None:
+        try:
+            family = psutil.Process(self.proc.pid).children(recursive=True)
+        except psutil.Error:
+            family = []
+        for p in [*family, self.proc]:
+            with contextlib.suppress(ProcessLookupError, psutil.Error):
+                os.kill(p.pid, signal.SIGKILL)
+        self.proc.wait(10)
+
+
+@pytest.fixture(scope="module")
+def pg_url(tmp_path_factory) -> Iterator[str]:
+    if not postgres_reachable():
+        pytest.fail("the RQ tests need the Postgres at 127.0.0.1:5432")
+    yield from fresh_database("postgres", tmp_path_factory.mktemp("rq"))
+
+
+def rq_app(database_url: str, queue_url: str) -> TestClient:
+    return TestClient(create_app(make_settings(database_url, NATPROG_QUEUE_URL=queue_url)))
+
+
+def launch(client: TestClient, **config) -> str:
+    body = {"name": "rq", "conditions": ["np"], "generations": 3, "proposer": "naive", **config}
+    response = client.post("/api/admin/experiments", json=body, headers=ADMIN)
+    assert response.status_code == 201, response.text
+    exp = response.json()["id"]
+    launched = client.post(
+        f"/api/admin/experiments/{exp}/launch", json={"batches": 4}, headers=ADMIN
+    )
+    assert launched.status_code == 200, launched.text
+    return exp
+
+
+def in_task(client: TestClient, exp: str, pid: str | None = None) -> Participant:
+    p = Participant(client, exp, pid or secrets.token_hex(4))
+    p.start_task()
+    return p
+
+
+def queued_row(database_url: str, session_id: int) -> str:
+    """A job row as `search_jobs.submit` writes it for the RQ runner, for requests the test
+    builds itself (a search that runs for ever, a stubborn one)."""
+    engine = make_engine(database_url)
+    with session_factory(engine)() as db:
+        session = db.get(StudySession, session_id)
+        assert session is not None
+        job = PlannerJob(
+            id=secrets.token_hex(8),
+            experiment_id=session.experiment_id,
+            session_id=session.id,
+            status="queued",
+            goal="bread",
+            hint="craft bread",
+            system="np",
+            proposer="naive",
+            created_at=utcnow(),
+            owner=HOLDER,
+            heartbeat_at=utcnow(),
+        )
+        db.add(job)
+        db.commit()
+        job_id = job.id
+    engine.dispose()
+    return job_id
+
+
+def job_row(database_url: str, job_id: str) -> PlannerJob:
+    engine = make_engine(database_url)
+    with session_factory(engine)() as db:
+        job = db.get(PlannerJob, job_id)
+        assert job is not None
+        db.expunge(job)
+    engine.dispose()
+    return job
+
+
+def wait_status(
+    database_url: str, job_id: str, statuses: tuple[str, ...], timeout: float = 30.0
+) -> PlannerJob:
+    deadline = time.monotonic() + timeout
+    while True:
+        job = job_row(database_url, job_id)
+        if job.status in statuses:
+            return job
+        assert time.monotonic() < deadline, f"job {job_id} is {job.status} after {timeout} s"
+        time.sleep(0.02)
+
+
+def age(job: PlannerJob) -> timedelta:
+    return utcnow() - job.created_at

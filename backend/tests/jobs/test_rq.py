@@ -1,0 +1,179 @@
+"""Planner searches on RQ workers over the real Redis, with the real app and Postgres.
+
+Searches run in `natprog worker` processes that write their outcomes to the database; the
+API enqueues, cancels over Redis and sweeps lost jobs. Faults: a worker killed mid-search,
+the API restarted with jobs queued and running, a search that ignores its cancel.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import statistics
+import time
+from collections.abc import Iterator
+
+import pytest
+from rq import Queue
+
+from natprog.jobs.rq_runner import QUEUE, connect
+from natprog.study import job_holders
+from tests.jobs.conftest import long
+from tests.jobs.rq_fixtures import (
+    Workers,
+    in_task,
+    job_row,
+    launch,
+    queued_row,
+    redis_db,
+    rq_app,
+    wait_status,
+)
+
+FINAL = ("solved", "failed", "timeout", "cancelled", "error")
+
+
+@pytest.fixture(scope="module")
+def queue_url() -> Iterator[str]:
+    yield from redis_db(1)
+
+
+@pytest.fixture(scope="module")
+def workers(pg_url, queue_url) -> Iterator[Workers]:
+    pool = Workers(pg_url, queue_url, processes=2)
+    yield pool
+    pool.stop()
+
+
+@pytest.fixture(scope="module")
+def api(pg_url, queue_url, workers):
+    with rq_app(pg_url, queue_url) as client:
+        yield client
+
+
+@pytest.fixture
+def exp(api) -> str:
+    return launch(api)
+
+
+def test_a_search_runs_on_a_worker_and_its_result_is_applied(api, exp, pg_url) -> None:
+    p = in_task(api, exp)
+    submitted = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})
+    assert submitted.status_code == 202, submitted.text
+    job = p.wait_job(submitted.json()["id"], timeout=30)
+    assert job["status"] == "solved", job
+    row = job_row(pg_url, job["id"])
+    assert row.owner.startswith("rq:") and str(os.getpid()) not in row.owner.split(":")
+    assert p.state()["inventory"].get("wood_plank", 0) >= 1
+
+
+def test_cancel_reaches_the_worker_over_redis_fast(api, exp, pg_url) -> None:
+    """Cancel → final state in the database: each well under the 100 ms target (p99 is
+    measured by bench/load_scale.py; here the median and the worst of 5)."""
+    p = in_task(api, exp)
+    runner = api.app.state.services.runner
+    latencies = []
+    for _ in range(5):
+        job_id = queued_row(pg_url, p.entry["session_id"])
+        runner.submit(long(job_id))
+        wait_status(pg_url, job_id, ("running",))
+        t0 = time.monotonic()
+        assert p.post(f"/api/session/jobs/{job_id}/cancel").status_code == 200
+        row = wait_status(pg_url, job_id, FINAL, timeout=5)
+        latencies.append(time.monotonic() - t0)
+        assert row.status == "cancelled" and row.error is None, (row.status, row.error)
+    assert statistics.median(latencies) < 0.25 and max(latencies) < 1.0, latencies
+
+
+def test_cancel_while_queued_finishes_at_once(api, exp, pg_url, workers) -> None:
+    p = in_task(api, exp)
+    runner = api.app.state.services.runner
+    busy = [queued_row(pg_url, p.entry["session_id"]) for _ in range(2)]
+    for job_id in busy:  # both workers busy
+        runner.submit(long(job_id))
+    for job_id in busy:
+        wait_status(pg_url, job_id, ("running",))
+    waiting = queued_row(pg_url, p.entry["session_id"])
+    runner.submit(long(waiting))
+    assert p.post(f"/api/session/jobs/{waiting}/cancel").json()["status"] == "cancelled"
+    assert Queue(QUEUE, connection=connect(workers.queue_url)).count == 0
+    for job_id in busy:
+        p.post(f"/api/session/jobs/{job_id}/cancel")
+        assert wait_status(pg_url, job_id, FINAL, timeout=5).status == "cancelled"
+
+
+def test_a_search_that_ignores_its_cancel_is_stopped_hard(api, exp, pg_url, workers) -> None:
+    p = in_task(api, exp)
+    job_id = queued_row(pg_url, p.entry["session_id"])
+    Queue(QUEUE, connection=connect(workers.queue_url)).enqueue(
+        "tests.jobs.stubborn.run", long(job_id), job_id=job_id, result_ttl=0
+    )
+    wait_status(pg_url, job_id, ("running",))
+    t0 = time.monotonic()
+    p.post(f"/api/session/jobs/{job_id}/cancel")
+    row = wait_status(pg_url, job_id, FINAL, timeout=10)
+    assert row.status == "cancelled" and "stopped it hard" in (row.error or ""), row.error
+    assert time.monotonic() - t0 < 2.0 + 1.5
+    workers.wait_for(2)  # the worker lives on (only its work horse was killed)
+
+
+def _holder_pid(pg_url: str, job_id: str) -> int:
+    return int(job_row(pg_url, job_id).owner.split(":")[-2])
+
+
+def test_a_worker_killed_mid_search_is_an_error_within_5_s(api, exp, pg_url, workers) -> None:
+    """The worker process and its work horse killed outright (as a machine lost): the
+    heartbeat stops, the job is an error within 5 s, and the participant searches again."""
+    p = in_task(api, exp)
+    job_id = queued_row(pg_url, p.entry["session_id"])
+    api.app.state.services.runner.submit(long(job_id))
+    wait_status(pg_url, job_id, ("running",))
+    horse = _holder_pid(pg_url, job_id)
+    import psutil
+
+    worker = psutil.Process(horse).parent()
+    os.kill(worker.pid, signal.SIGKILL)
+    os.kill(horse, signal.SIGKILL)
+    t0 = time.monotonic()
+    row = wait_status(pg_url, job_id, FINAL, timeout=8)
+    assert time.monotonic() - t0 < 5.0
+    assert row.status == "error" and row.error == job_holders.LOST
+    again = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})
+    assert again.status_code == 202, again.text
+    assert p.wait_job(again.json()["id"], timeout=30)["status"] == "solved"
+    workers.wait_for(2)  # the pool started a replacement
+
+
+def test_a_killed_work_horse_is_an_error_at_once(api, exp, pg_url, workers) -> None:
+    p = in_task(api, exp)
+    job_id = queued_row(pg_url, p.entry["session_id"])
+    api.app.state.services.runner.submit(long(job_id))
+    wait_status(pg_url, job_id, ("running",))
+    os.kill(_holder_pid(pg_url, job_id), signal.SIGKILL)
+    t0 = time.monotonic()
+    row = wait_status(pg_url, job_id, FINAL, timeout=5)
+    # Recorded by the worker that saw its horse die (not the sweep's "lost", 3 s or more).
+    assert row.status == "error" and "worker crashed" in row.error, row.error
+    assert time.monotonic() - t0 < 3.0
+
+
+def test_an_api_restart_loses_no_job(pg_url, queue_url, workers, exp) -> None:
+    """Jobs running and queued while no API process is up: the running ones' results are
+    recorded by the workers, the queued ones run, none is left running."""
+    with rq_app(pg_url, queue_url) as first:
+        p = in_task(first, exp)
+        runner = first.app.state.services.runner
+        running = [queued_row(pg_url, p.entry["session_id"]) for _ in range(2)]
+        for job_id in running:
+            runner.submit(long(job_id, timeout=3.0))  # ends by its own timeout, API down
+        for job_id in running:
+            wait_status(pg_url, job_id, ("running",))
+        waiting = queued_row(pg_url, p.entry["session_id"])
+        runner.submit(long(waiting, timeout=1.0))
+    # No API process now: the two searches time out and are recorded; the third runs.
+    for job_id in [*running, waiting]:
+        assert wait_status(pg_url, job_id, FINAL, timeout=15).status == "timeout"
+    with rq_app(pg_url, queue_url) as second:
+        again = in_task(second, exp)
+        sent = again.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})
+        assert again.wait_job(sent.json()["id"], timeout=30)["status"] == "solved"
