@@ -7,6 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from natprog.study.sessions import MAX_PROGRAM_STEPS
+from natprog.study.states import ExperimentStatus, Phase
 from natprog.systems.steps import MAX_HINT_CHARS
 
 
@@ -22,7 +23,7 @@ class EnterBody(Body):
 
 
 class PhaseBody(Body):
-    phase: Literal["consent", "instructions", "task", "questionnaire"]
+    phase: Literal[Phase.CONSENT, Phase.INSTRUCTIONS, Phase.TASK, Phase.QUESTIONNAIRE]
     agree: bool | None = None
 
 
@@ -61,8 +62,9 @@ class LaunchBody(Body):
     batches: int = Field(ge=1, le=100)
     # A condition set of these batches' own (a subset of the experiment's); all by default.
     conditions: list[Literal["dp", "ds", "np"]] | None = Field(default=None, max_length=3)
-    live: bool = True  # False: a draft stays a draft (to pilot it first)
+    # False: a draft stays a draft (to pilot it first); unset or true: it goes live.
+    live: bool | None = None
 
 
 class StatusBody(Body):
-    status: Literal["live", "paused", "finished"]
+    status: Literal[ExperimentStatus.LIVE, ExperimentStatus.PAUSED, ExperimentStatus.FINISHED]

@@ -70,7 +70,9 @@ def get_experiment(experiment_id: str, db: ReadDbDep, services: ServicesDep) -> 
 )
 def launch(experiment_id: str, body: LaunchBody, db: DbDep) -> dict[str, Any]:
     experiment = experiments.get(db, experiment_id)
-    batches = experiments.launch(db, experiment, body.batches, body.conditions, body.live)
+    batches = experiments.launch(
+        db, experiment, body.batches, body.conditions, live=body.live is not False
+    )
     return {"batches": [b.index for b in batches], "status": experiment.status}
 
 
