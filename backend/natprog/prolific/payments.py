@@ -20,6 +20,7 @@ from natprog.prolific.client import ProlificClient, ProlificError
 from natprog.prolific.sync import study_of
 from natprog.study import events, experiments
 from natprog.study.prolific import bonus_csv
+from natprog.study.states import SessionStatus
 
 
 @dataclass
@@ -48,7 +49,10 @@ def due(db: Session, experiment_id: str) -> list[Line]:
     rows = db.execute(
         select(StudySession, Participant.prolific_pid)
         .join(Participant, Participant.id == StudySession.participant_id)
-        .where(StudySession.experiment_id == experiment_id, StudySession.status == "completed")
+        .where(
+            StudySession.experiment_id == experiment_id,
+            StudySession.status == SessionStatus.COMPLETED,
+        )
         .order_by(StudySession.id)
     ).all()
     out = []

@@ -6,6 +6,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from natprog.db.models import Participant, Slot, StudySession
+from natprog.study.states import SlotStatus
 
 # Submissions that hold a place on Prolific (RETURNED, TIMED-OUT and REJECTED give it back).
 HOLDING = frozenset(
@@ -19,13 +20,13 @@ def open_slots(db: Session, experiment_id: str) -> int:
     generation is leasable, so a chain counts at most once (its later generations wait)."""
     rows = db.execute(
         select(Slot.chain_id, Slot.status)
-        .where(Slot.experiment_id == experiment_id, Slot.status != "completed")
+        .where(Slot.experiment_id == experiment_id, Slot.status != SlotStatus.COMPLETED)
         .order_by(Slot.chain_id, Slot.generation)
     ).all()
     lowest: dict[int, str] = {}
     for chain_id, status in rows:
         lowest.setdefault(chain_id, status)
-    return sum(1 for status in lowest.values() if status == "open")
+    return sum(1 for status in lowest.values() if status == SlotStatus.OPEN)
 
 
 def target_places(db: Session, experiment_id: str, statuses: dict[str, str]) -> int:

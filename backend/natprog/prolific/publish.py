@@ -19,6 +19,7 @@ from natprog.study import events, experiments
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict
 from natprog.study.prolific import participant_url
+from natprog.study.states import ExperimentStatus
 
 log = logging.getLogger("natprog.prolific")
 
@@ -103,7 +104,7 @@ def publish(
     row = db.get(ProlificStudy, experiment_id)
     if row is not None and row.status != "UNPUBLISHED":
         raise Conflict(f"already published on Prolific as study {row.study_id} ({row.status})")
-    if experiment.status != "live" and not draft:
+    if experiment.status != ExperimentStatus.LIVE and not draft:
         raise Conflict(
             f"the experiment is {experiment.status}: launch it first "
             f"(natprog experiment launch {experiment_id}), or publish with --draft"

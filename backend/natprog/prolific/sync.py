@@ -12,6 +12,7 @@ import logging
 from dataclasses import dataclass, field
 
 from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from natprog.db.models import (
@@ -33,6 +34,12 @@ log = logging.getLogger("natprog.prolific")
 
 FREES_SLOT = frozenset({"RETURNED", "TIMED-OUT", "REJECTED"})
 ACTIVE_STUDY = frozenset({"ACTIVE", "PAUSED", "PUBLISHING", "SCHEDULED"})
+
+
+@dataclass(frozen=True)
+class Applied:
+    new: bool  # False: this status was already recorded (a duplicate)
+    freed: int | None = None  # the session whose slot it freed
 
 
 @dataclass
@@ -66,13 +73,17 @@ def _session_of(db: Session, experiment_id: str, submission_id: str) -> StudySes
 
 def apply_status(
     db: Session, experiment_id: str, submission_id: str, pid: str, status: str, source: str
-) -> int | bool | None:
-    """Record a submission's status. Returns False if it was already known (a duplicated
-    webhook, or a poll after the webhook), else the id of the session whose slot it freed (or
-    None). Commits."""
-    row = db.get(ProlificSubmission, submission_id)
+) -> Applied:
+    """Record a submission's status; `new` is False if it was already known (a duplicated
+    webhook, or a poll after the webhook). Commits. A webhook and a poll racing on one
+    change: one applies it, the other finds it applied (the session's row lock, then the
+    submission's primary key)."""
+    found = _session_of(db, experiment_id, submission_id)
+    session = None if found is None else sessions.lock_id(db, found.id)
+    row = db.get(ProlificSubmission, submission_id, populate_existing=True)
     if row is not None and row.status == status:
-        return False
+        db.commit()
+        return Applied(new=False)
     now = utcnow()
     previous = None if row is None else row.status
     if row is None:
@@ -86,7 +97,6 @@ def apply_status(
         )
         db.add(row)
     row.status, row.updated_at = status, now
-    session = _session_of(db, experiment_id, submission_id)
     events.log(
         db,
         experiment_id,
@@ -94,12 +104,17 @@ def apply_status(
         {"submission_id": submission_id, "status": status, "source": source, "was": previous},
         session,
     )
+    try:
+        db.flush()
+    except IntegrityError:  # the other writer inserted it first: theirs is the change
+        db.rollback()
+        return Applied(new=False)
     freed = None
-    if status in FREES_SLOT and session is not None and session.status == SessionStatus.ACTIVE:
+    if status in FREES_SLOT and session is not None and session.status == "active":
         freed = session.id
-        sessions.abandon(db, session, "prolific")  # commits
+        sessions.abandon(db, session, f"{status} on Prolific", "prolific")  # commits
     db.commit()
-    return freed
+    return Applied(new=True, freed=freed)
 
 
 def approve(db: Session, client: ProlificClient, experiment_id: str) -> int:
@@ -197,10 +212,10 @@ def sync(db: Session, client: ProlificClient, experiment_id: str) -> SyncReport:
     subs = client.submissions(study.study_id)
     for s in subs:
         result = apply_status(db, experiment_id, s.id, s.participant_id, s.status, "poll")
-        if result is not False:
+        if result.new:
             report.changed += 1
-            if isinstance(result, int):
-                report.freed.append(result)
+            if result.freed is not None:
+                report.freed.append(result.freed)
     if ExperimentConfig.model_validate(experiment.config).auto_approve:
         report.approved = approve(db, client, experiment_id)
     statuses = {s.id: s.status for s in subs}

@@ -65,6 +65,6 @@ def receive(
         # Not a participant of ours yet (still on the way): the next poll records it.
         return {"applied": False, "reason": "unknown submission"}, None
     result = sync.apply_status(db, experiment_id, submission_id, str(pid), status, "webhook")
-    if result is False:
+    if not result.new:
         return {"applied": False, "reason": "already applied"}, experiment_id
-    return {"applied": True, "freed_session": result}, experiment_id
+    return {"applied": True, "freed_session": result.freed}, experiment_id
