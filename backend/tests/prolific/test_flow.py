@@ -166,3 +166,31 @@ def test_places_prolific_refuses_are_logged_and_the_sync_goes_on(study, fake) ->
     assert report["changed"] == 1 and report["places"] == 1
     assert s.sync()["places"] == 2  # the next poll tries again
     assert s.remote()["total_available_places"] == 2
+
+
+def test_duplicate_webhooks_delivered_at_once_are_applied_once(study, fake) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    s = study()
+    s.publish()
+    sub, entry = s.join("PIDA")
+    fake.set_status(sub, "RETURNED", duplicate=True)
+    fake.set_status(sub, "RETURNED", duplicate=True)
+    deliveries = list(fake.state.outbox)
+    fake.state.outbox.clear()
+
+    def send(item) -> dict:
+        _url, headers, body = item
+        r = s.app.post("/api/prolific/hooks", content=body, headers=headers)
+        assert r.status_code == 200, r.text
+        return r.json()
+
+    with ThreadPoolExecutor(4) as pool:
+        answers = list(pool.map(send, deliveries))
+    assert sum(a["applied"] for a in answers) == 1
+    assert [a["freed_session"] for a in answers if a["applied"]] == [entry["session_id"]]
+    events = s.app.get(f"/api/admin/sessions/{entry['session_id']}/events", headers=ADMIN).json()[
+        "events"
+    ]
+    assert [e["kind"] for e in events].count("session_abandoned") == 1
+    assert [e["kind"] for e in events].count("prolific_submission") == 1
