@@ -13,6 +13,7 @@ from datetime import datetime, timedelta
 
 from natprog.db.models import StudySession
 from natprog.study.config import ExperimentConfig
+from natprog.study.states import Phase
 
 
 @dataclass(frozen=True)
@@ -23,21 +24,23 @@ class Deadline:
 
 def current(session: StudySession, config: ExperimentConfig) -> Deadline | None:
     """The earliest deadline that applies to the session now; None once it is done."""
-    if session.phase == "done":
+    if session.phase == Phase.DONE:
         return None
     absolute = Deadline(session.created_at + timedelta(minutes=config.max_minutes), "absolute")
     phase: Deadline | None = None
-    if session.phase in ("consent", "instructions"):
+    if session.phase in (Phase.CONSENT, Phase.INSTRUCTIONS):
         phase = Deadline(
             session.created_at + timedelta(minutes=config.consent_minutes), session.phase
         )
-    elif session.phase == "task" and session.task_started_at is not None:
+    elif session.phase == Phase.TASK and session.task_started_at is not None:
         phase = Deadline(
-            session.task_started_at + timedelta(seconds=config.task_deadline_seconds), "task"
+            session.task_started_at + timedelta(seconds=config.task_deadline_seconds), Phase.TASK
         )
-    elif session.phase == "questionnaire":
+    elif session.phase == Phase.QUESTIONNAIRE:
         start = session.phase_started_at or session.task_ends_at or session.created_at
-        phase = Deadline(start + timedelta(minutes=config.questionnaire_minutes), "questionnaire")
+        phase = Deadline(
+            start + timedelta(minutes=config.questionnaire_minutes), Phase.QUESTIONNAIRE
+        )
     if phase is None or absolute.at <= phase.at:
         return absolute
     return phase

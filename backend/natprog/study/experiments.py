@@ -13,14 +13,19 @@ from natprog.db.models import Batch, Chain, Experiment, Participant, Slot, Study
 from natprog.study import events
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict, Invalid, NotFound
+from natprog.study.states import ExperimentStatus, SessionStatus, SlotStatus
 
 # What the chains and slots of a batch were made from.
 CHAIN_FIELDS = ("conditions", "generations", "base_seed", "r", "goals_per_generation")
-STATUSES = ("draft", "live", "paused", "finished")
+STATUSES = tuple(ExperimentStatus)
 TRANSITIONS = {
-    "live": {"draft", "paused"},
-    "paused": {"live"},
-    "finished": {"draft", "live", "paused"},
+    ExperimentStatus.LIVE: {ExperimentStatus.DRAFT, ExperimentStatus.PAUSED},
+    ExperimentStatus.PAUSED: {ExperimentStatus.LIVE},
+    ExperimentStatus.FINISHED: {
+        ExperimentStatus.DRAFT,
+        ExperimentStatus.LIVE,
+        ExperimentStatus.PAUSED,
+    },
 }
 
 
@@ -40,7 +45,7 @@ def create(db: Session, config: ExperimentConfig) -> Experiment:
         id=secrets.token_hex(5),
         name=config.name,
         config=config.model_dump(mode="json"),
-        status="draft",
+        status=ExperimentStatus.DRAFT,
         created_at=utcnow(),
     )
     db.add(experiment)
@@ -54,7 +59,7 @@ def update_config(db: Session, experiment: Experiment, config: ExperimentConfig)
     """Replace the config of a draft (before launch). Once batches exist, what shaped their
     chains (conditions, generations, seeds, goals) is fixed; texts, codes and deadlines
     may still change until it goes live."""
-    if experiment.status != "draft":
+    if experiment.status != ExperimentStatus.DRAFT:
         raise Conflict(f"the experiment is {experiment.status}: its config can no longer change")
     if db.scalar(select(func.count(Batch.id)).where(Batch.experiment_id == experiment.id)):
         old = config_of(experiment)
@@ -80,7 +85,7 @@ def launch(
     `conditions` gives these batches a condition set of their own, a subset of the
     experiment's (the paper ran 6 batches of DP/DS/NP and 6 of DS/NP); `live=False` keeps a
     draft a draft, so it can be piloted before anyone is recruited."""
-    if experiment.status == "finished":
+    if experiment.status == ExperimentStatus.FINISHED:
         raise Conflict("the experiment is finished: no batches can be added")
     if not 1 <= batches <= 100:
         raise Conflict("launch between 1 and 100 batches at a time")
@@ -115,12 +120,14 @@ def launch(
                         experiment_id=experiment.id,
                         generation=g,
                         seed=seed,
-                        status="open",
+                        status=SlotStatus.OPEN,
                     )
                 )
         created.append(batch)
-    if experiment.status == "paused" or (experiment.status == "draft" and live):
-        experiment.status = "live"
+    if experiment.status == ExperimentStatus.PAUSED or (
+        experiment.status == ExperimentStatus.DRAFT and live
+    ):
+        experiment.status = ExperimentStatus.LIVE
     events.log(
         db,
         experiment.id,
@@ -136,7 +143,7 @@ def set_status(db: Session, experiment: Experiment, status: str) -> Experiment:
         raise Conflict(f"unknown status {status!r}")
     if experiment.status not in TRANSITIONS[status]:
         raise Conflict(f"an experiment that is {experiment.status} cannot become {status}")
-    if status == "live" and not db.scalar(
+    if status == ExperimentStatus.LIVE and not db.scalar(
         select(func.count(Batch.id)).where(Batch.experiment_id == experiment.id)
     ):
         raise Conflict("launch at least one batch before going live")
@@ -163,13 +170,13 @@ def status_grid(db: Session, experiment: Experiment) -> dict[str, Any]:
         .join(Participant, Participant.id == StudySession.participant_id)
         .where(
             StudySession.experiment_id == experiment.id,
-            StudySession.status == "active",
+            StudySession.status == SessionStatus.ACTIVE,
             StudySession.pilot.is_(False),
         )
         .order_by(StudySession.id)
     ).all()
     now = utcnow()
-    counts = {s: 0 for s in ("open", "leased", "completed")}
+    counts = {s.value: 0 for s in SlotStatus}
     for slot in slots:
         counts[slot.status] += 1
     return {

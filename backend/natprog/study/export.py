@@ -46,6 +46,7 @@ from natprog.db.models import (
 )
 from natprog.study import experiments, prolific
 from natprog.study.export_columns import DESCRIPTIONS, EXCLUDED
+from natprog.study.states import SessionStatus
 
 # The exported tables in the order a reader meets them; file name = table name + ".csv".
 MODELS: tuple[type, ...] = (
@@ -286,7 +287,7 @@ def bonus_rows(db: Session, experiment_id: str) -> list[tuple[str, float]]:
         .join(Participant, Participant.id == StudySession.participant_id)
         .where(
             StudySession.experiment_id == experiment_id,
-            StudySession.status == "completed",
+            StudySession.status == SessionStatus.COMPLETED,
             StudySession.pilot.is_(False),
         )
         .order_by(StudySession.id)

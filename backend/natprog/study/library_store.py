@@ -14,6 +14,7 @@ from sqlalchemy import or_, select, update
 from sqlalchemy.orm import Session
 
 from natprog.db.models import LibraryEntry, StudySession, utcnow
+from natprog.study.states import Condition, LibraryStatus
 from natprog.systems import DPLibrary, Library, library_from_json
 
 
@@ -24,18 +25,19 @@ def rows_for(db: Session, session: StudySession) -> list[LibraryEntry]:
             .where(
                 LibraryEntry.chain_id == session.chain_id,
                 or_(
-                    LibraryEntry.status == "committed",
-                    (LibraryEntry.status == "staged") & (LibraryEntry.session_id == session.id),
+                    LibraryEntry.status == LibraryStatus.COMMITTED,
+                    (LibraryEntry.status == LibraryStatus.STAGED)
+                    & (LibraryEntry.session_id == session.id),
                 ),
             )
-            .order_by(LibraryEntry.status != "committed", LibraryEntry.id)
+            .order_by(LibraryEntry.status != LibraryStatus.COMMITTED, LibraryEntry.id)
         )
     )
 
 
 def library_for(db: Session, session: StudySession) -> tuple[Library, list[LibraryEntry]]:
     rows = rows_for(db, session)
-    key = "macros" if session.condition == "dp" else "entries"
+    key = "macros" if session.condition == Condition.DP else "entries"
     data = {"system": session.condition, key: [r.entry for r in rows]}
     return library_from_json(data, session.condition), rows
 
@@ -60,7 +62,7 @@ def stage(
             session_id=session.id,
             generation=session.generation,
             system=session.condition,
-            status="staged",
+            status=LibraryStatus.STAGED,
             entry=entry_json(library, i),
             created_at=now,
         )
@@ -74,7 +76,7 @@ def settle(db: Session, session: StudySession, status: str) -> None:
     """Commit (session completed) or discard (abandoned) the session's staged additions."""
     db.execute(
         update(LibraryEntry)
-        .where(LibraryEntry.session_id == session.id, LibraryEntry.status == "staged")
+        .where(LibraryEntry.session_id == session.id, LibraryEntry.status == LibraryStatus.STAGED)
         .values(status=status)
     )
 
@@ -83,6 +85,8 @@ def withdraw(db: Session, session: StudySession) -> None:
     """Take a completed session's committed additions out of the chain's library."""
     db.execute(
         update(LibraryEntry)
-        .where(LibraryEntry.session_id == session.id, LibraryEntry.status == "committed")
-        .values(status="discarded")
+        .where(
+            LibraryEntry.session_id == session.id, LibraryEntry.status == LibraryStatus.COMMITTED
+        )
+        .values(status=LibraryStatus.DISCARDED)
     )

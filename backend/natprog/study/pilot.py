@@ -26,6 +26,7 @@ from natprog.db.models import (
 )
 from natprog.study import events
 from natprog.study.errors import Conflict, Invalid
+from natprog.study.states import ExperimentStatus, LibraryStatus, Phase, SessionStatus, SlotStatus
 
 PILOT_PREFIX = "PILOT-"
 
@@ -41,7 +42,7 @@ def _slot_for(db: Session, experiment: Experiment, condition: str | None) -> Slo
     query = (
         select(Slot)
         .join(Chain, Chain.id == Slot.chain_id)
-        .where(Slot.experiment_id == experiment.id, Slot.status != "completed")
+        .where(Slot.experiment_id == experiment.id, Slot.status != SlotStatus.COMPLETED)
         .order_by(Slot.generation, Slot.chain_id)
     )
     if condition is not None:
@@ -60,7 +61,7 @@ def _slot_for(db: Session, experiment: Experiment, condition: str | None) -> Slo
 
 def start(db: Session, experiment: Experiment, condition: str | None) -> Pilot:
     """A new pilot session; works on a draft as on a live experiment."""
-    if experiment.status == "finished":
+    if experiment.status == ExperimentStatus.FINISHED:
         raise Conflict("the experiment is finished: no pilot sessions")
     if condition is not None and condition not in ("dp", "ds", "np"):
         raise Invalid(f"unknown condition {condition!r} (dp, ds or np)")
@@ -80,7 +81,7 @@ def start(db: Session, experiment: Experiment, condition: str | None) -> Pilot:
     db.flush()
     library_size = db.scalar(
         select(func.count(LibraryEntry.id)).where(
-            LibraryEntry.chain_id == chain.id, LibraryEntry.status == "committed"
+            LibraryEntry.chain_id == chain.id, LibraryEntry.status == LibraryStatus.COMMITTED
         )
     )
     session = StudySession(
@@ -92,8 +93,8 @@ def start(db: Session, experiment: Experiment, condition: str | None) -> Pilot:
         generation=slot.generation,
         condition=chain.condition,
         seed=slot.seed,
-        status="active",
-        phase="consent",
+        status=SessionStatus.ACTIVE,
+        phase=Phase.CONSENT,
         state=EMPTY.to_json(),
         built=[],
         submissions=0,

@@ -12,6 +12,7 @@ from sqlalchemy.orm import Session
 
 from natprog.analysis import effort_effects, generation_trends, summarise
 from natprog.db.models import StudySession
+from natprog.study.states import SessionStatus
 
 # Below these a regression is not shown: with fewer completed sessions (or generations)
 # in a condition a slope or an effect and its p-value say nothing.
@@ -23,7 +24,7 @@ def sessions_table(db: Session, experiment_id: str, include_pilot: bool = False)
     """One row per completed session, in the analysis package's tidy form (pilot sessions
     only if asked for)."""
     query = select(StudySession).where(
-        StudySession.experiment_id == experiment_id, StudySession.status == "completed"
+        StudySession.experiment_id == experiment_id, StudySession.status == SessionStatus.COMPLETED
     )
     if not include_pilot:
         query = query.where(StudySession.pilot.is_(False))

@@ -19,9 +19,10 @@ from natprog.study import deadlines, events, library_store, limits
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict, Invalid, Unauthorized
 from natprog.study.prolific import completion_url
+from natprog.study.states import ACTIVE_JOB, LibraryStatus, Phase, SessionStatus, SlotStatus
 from natprog.systems import DPError, DPLibrary, Library
 
-PHASES = ("consent", "instructions", "task", "questionnaire", "done")
+PHASES = tuple(Phase)
 MAX_PROGRAM_STEPS = 200
 UI_EVENTS = frozenset(
     {
@@ -43,7 +44,6 @@ UI_EVENTS = frozenset(
         "practice_run",
     }
 )
-ACTIVE_JOB = ("queued", "running")
 
 
 def by_token(db: Session, token: str | None) -> StudySession:
@@ -122,23 +122,23 @@ def require_active(session: StudySession) -> None:
     """The session may still change: not ended, and not past a deadline. A session found past
     its deadline is abandoned here and then (the write is committed before the refusal), so
     a request never extends it — not even a heartbeat."""
-    if session.status == "active":
+    if session.status == SessionStatus.ACTIVE:
         db = object_session(session)
         if db is not None:
             late = deadlines.overdue(session, config_for(db, session), utcnow())
             if late is not None:
                 abandon(db, session, f"deadline passed: {late.phase}", "timed_out")
-    if session.status == "abandoned":
+    if session.status == SessionStatus.ABANDONED:
         text = ENDED.get(session.end_reason or "lease", ENDED["lease"])
         raise Conflict(f"{text[0].upper()}{text[1:]}: this session has ended", "expired")
-    if session.status == "completed":
+    if session.status == SessionStatus.COMPLETED:
         raise Conflict("this session is finished", "finished")
 
 
 def require_task(session: StudySession) -> None:
     """Only a running task may change the state: not before it starts, not after time is up."""
     require_active(session)
-    if session.phase != "task":
+    if session.phase != Phase.TASK:
         raise Conflict(f"the task is not running (phase: {session.phase})", "wrong_phase")
     if (seconds_left(session) or 0.0) <= 0.0:
         raise Conflict("time is up: the task has ended, nothing more can be run", "time_up")
@@ -221,9 +221,9 @@ END_CODES = {
 
 
 def end_code(session: StudySession, config: ExperimentConfig) -> str | None:
-    if session.phase == "done":
+    if session.phase == Phase.DONE:
         return config.completion_code
-    if session.status == "abandoned":
+    if session.status == SessionStatus.ABANDONED:
         return getattr(config, END_CODES.get(session.end_reason or "", "no_place_code"))
     return None
 
@@ -260,11 +260,13 @@ def study_text(config: ExperimentConfig) -> dict[str, Any]:
 
 def phase_view(session: StudySession, config: ExperimentConfig) -> dict[str, Any]:
     """Where the session stands: its deadline, why it ended, the comprehension check."""
-    deadline = deadlines.current(session, config) if session.status == "active" else None
+    deadline = (
+        deadlines.current(session, config) if session.status == SessionStatus.ACTIVE else None
+    )
     return {
         "end_reason": session.end_reason,
         "ended_message": None
-        if session.status != "abandoned"
+        if session.status != SessionStatus.ABANDONED
         else ENDED.get(session.end_reason or "lease", ENDED["lease"]),
         "deadline_at": None if deadline is None else deadline.at.isoformat(),
         "deadline_phase": None if deadline is None else deadline.phase,
@@ -279,7 +281,11 @@ def phase_view(session: StudySession, config: ExperimentConfig) -> dict[str, Any
     }
 
 
-NEXT = {"consent": "instructions", "instructions": "task", "task": "questionnaire"}
+NEXT = {
+    Phase.CONSENT: Phase.INSTRUCTIONS,
+    Phase.INSTRUCTIONS: Phase.TASK,
+    Phase.TASK: Phase.QUESTIONNAIRE,
+}
 
 
 def advance(db: Session, session: StudySession, to: str, agree: bool | None = None) -> StudySession:
@@ -291,20 +297,20 @@ def advance(db: Session, session: StudySession, to: str, agree: bool | None = No
     if to == session.phase:
         db.commit()
         return session
-    if to == "done":
+    if to == Phase.DONE:
         raise Conflict("answer the questionnaire to finish")
     if NEXT.get(session.phase) != to:
         raise Conflict(f"cannot go from {session.phase} to {to}")
-    if session.phase == "consent" and agree is not True:
+    if session.phase == Phase.CONSENT and agree is not True:
         raise Invalid("consent must be given (agree: true) to take part")
     now = utcnow()
-    if to == "task":
+    if to == Phase.TASK:
         config = config_for(db, session)
         if config.comprehension and not session.comprehension_passed:
             raise Conflict("answer the comprehension questions first", "comprehension")
         session.task_started_at = now
         session.task_ends_at = now + timedelta(seconds=config.session_seconds)
-    if to == "questionnaire":
+    if to == Phase.QUESTIONNAIRE:
         job = active_job(db, session)
         if job is not None:
             job.cancel_requested = True
@@ -318,7 +324,7 @@ def decline(db: Session, session: StudySession) -> StudySession:
     """The participant does not consent: the session ends at once and the slot is free for
     the next person; they are shown the decline code. Only before the task starts."""
     require_active(session)
-    if session.phase not in ("consent", "instructions"):
+    if session.phase not in (Phase.CONSENT, Phase.INSTRUCTIONS):
         raise Conflict(f"consent can be declined only before the task (phase: {session.phase})")
     abandon(db, session, "declined consent", "declined")
     return session
@@ -330,7 +336,7 @@ def check_comprehension(
     """Score one attempt at the comprehension check. Passing opens the task; failing the last
     allowed attempt screens the participant out (own code) and frees the slot."""
     require_active(session)
-    if session.phase != "instructions":
+    if session.phase != Phase.INSTRUCTIONS:
         raise Conflict(
             f"the comprehension check comes after the tutorial (phase: {session.phase})",
             "wrong_phase",
@@ -522,10 +528,10 @@ def dp_teach(db: Session, session: StudySession, name: str, program: list[str]) 
 def finish(db: Session, session: StudySession, answers: dict[str, Any]) -> dict[str, Any]:
     """Answer the questionnaire: the session completes, its library additions are committed,
     and the participant gets the completion code and Prolific's redirect URL."""
-    if session.phase == "done":
+    if session.phase == Phase.DONE:
         return view(db, session)  # a second submit (double click, refresh) changes nothing
     require_active(session)
-    if session.phase != "questionnaire":
+    if session.phase != Phase.QUESTIONNAIRE:
         raise Conflict(f"the questionnaire comes after the task (phase: {session.phase})")
     config = config_for(db, session)
     known = {q.id: q for q in config.questions}
@@ -542,16 +548,16 @@ def finish(db: Session, session: StudySession, answers: dict[str, Any]) -> dict[
         clean[key] = value
     now = utcnow()
     session.questionnaire = clean
-    session.phase, session.status, session.finished_at = "done", "completed", now
+    session.phase, session.status, session.finished_at = Phase.DONE, SessionStatus.COMPLETED, now
     session.phase_started_at = now
     touch(session)
     if session.pilot:  # a preview: the slot is not its own and nothing joins the library
-        library_store.settle(db, session, "discarded")
+        library_store.settle(db, session, LibraryStatus.DISCARDED)
     else:
         slot = db.get(Slot, session.slot_id)
         assert slot is not None
-        slot.status, slot.completed_at = "completed", now
-        library_store.settle(db, session, "committed")
+        slot.status, slot.completed_at = SlotStatus.COMPLETED, now
+        library_store.settle(db, session, LibraryStatus.COMMITTED)
     events.log(db, session.experiment_id, "questionnaire", {"answers": clean}, session)
     events.log(
         db, session.experiment_id, "session_completed", {"score": len(session.built)}, session
@@ -566,20 +572,20 @@ def abandon(
     """Give the slot back: the session's additions are discarded (kept as events).
     `end_reason` (a key of ENDED) picks what the participant is told and the code shown.
     The caller holds the session's lock (`lock`, `lock_id`); False if it had already ended."""
-    if session.status != "active":
+    if session.status != SessionStatus.ACTIVE:
         return False
-    session.status = "abandoned"
+    session.status = SessionStatus.ABANDONED
     session.end_reason = end_reason
     slot = db.get(Slot, session.slot_id)
     if (
         not session.pilot
         and slot is not None
         and slot.session_id == session.id
-        and slot.status == "leased"
+        and slot.status == SlotStatus.LEASED
     ):
-        slot.status, slot.session_id, slot.leased_at = "open", None, None
+        slot.status, slot.session_id, slot.leased_at = SlotStatus.OPEN, None, None
         slot.abandoned_count += 1
-    library_store.settle(db, session, "discarded")
+    library_store.settle(db, session, LibraryStatus.DISCARDED)
     for job in db.scalars(
         select(PlannerJob).where(
             PlannerJob.session_id == session.id, PlannerJob.status.in_(ACTIVE_JOB)
@@ -605,13 +611,13 @@ def expire_leases(db: Session) -> int:
     rows = db.execute(
         select(StudySession, Experiment.config)
         .join(Experiment, Experiment.id == StudySession.experiment_id)
-        .where(StudySession.status == "active")
+        .where(StudySession.status == SessionStatus.ACTIVE)
     ).all()
     for candidate, raw in rows:
         # Read again under the row lock: a write since the query above (the questionnaire
         # submitted, a heartbeat) wins over the sweep, and the sweep then leaves it alone.
         session = lock_id(db, candidate.id)
-        if session is None or session.status != "active":
+        if session is None or session.status != SessionStatus.ACTIVE:
             db.commit()
             continue
         config = ExperimentConfig.model_validate(raw)

@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 from natprog.db.models import LibraryEntry, Slot
 from natprog.study import events, library_store, sessions
 from natprog.study.errors import Conflict, NotFound
+from natprog.study.states import LibraryStatus, SessionStatus, SlotStatus
 
 
 def _slot(db: Session, slot_id: int) -> Slot:
@@ -35,7 +36,7 @@ def fail(db: Session, slot_id: int) -> dict[str, Any]:
     # again under it: a questionnaire submitted meanwhile wins and this is refused.
     session = sessions.lock_id(db, slot.session_id)
     db.refresh(slot)
-    if slot.status != "leased" or session is None or slot.session_id != session.id:
+    if slot.status != SlotStatus.LEASED or session is None or slot.session_id != session.id:
         raise Conflict(f"slot {slot_id} is {slot.status}, only a leased slot can be failed")
     if not sessions.abandon(db, session, "failed by the experimenter"):
         raise Conflict(f"the session in slot {slot_id} has already ended ({session.status})")
@@ -55,7 +56,7 @@ def repair_plan(db: Session, slot_id: int) -> dict[str, Any]:
             db.scalar(
                 select(func.count(LibraryEntry.id)).where(
                     LibraryEntry.session_id == slot.session_id,
-                    LibraryEntry.status == "committed",
+                    LibraryEntry.status == LibraryStatus.COMMITTED,
                 )
             )
             or 0
@@ -63,12 +64,14 @@ def repair_plan(db: Session, slot_id: int) -> dict[str, Any]:
     later = db.scalars(
         select(Slot)
         .where(
-            Slot.chain_id == slot.chain_id, Slot.generation > slot.generation, Slot.status != "open"
+            Slot.chain_id == slot.chain_id,
+            Slot.generation > slot.generation,
+            Slot.status != SlotStatus.OPEN,
         )
         .order_by(Slot.generation)
     ).first()
     g = slot.generation
-    if slot.status != "completed":
+    if slot.status != SlotStatus.COMPLETED:
         allowed, text = (
             False,
             f"Generation {g} is {slot.status}: only a completed one can be rejected.",
@@ -109,7 +112,7 @@ def reopen(db: Session, slot_id: int) -> dict[str, Any]:
     session = sessions.lock_id(db, slot.session_id)  # as every writer to a session
     if session is not None:
         library_store.withdraw(db, session)
-        session.status, session.end_reason = "abandoned", "rejected"
+        session.status, session.end_reason = SessionStatus.ABANDONED, "rejected"
         events.log(
             db,
             slot.experiment_id,
@@ -117,6 +120,11 @@ def reopen(db: Session, slot_id: int) -> dict[str, Any]:
             {"slot_id": slot.id, "additions_withdrawn": plan["additions"]},
             session,
         )
-    slot.status, slot.session_id, slot.completed_at, slot.leased_at = "open", None, None, None
+    slot.status, slot.session_id, slot.completed_at, slot.leased_at = (
+        SlotStatus.OPEN,
+        None,
+        None,
+        None,
+    )
     db.commit()
     return _view(slot)
