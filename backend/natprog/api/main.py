@@ -6,23 +6,22 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import FastAPI, Request
-from fastapi.exceptions import RequestValidationError
+from fastapi import FastAPI
 from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 
+from natprog.api import errors
+from natprog.api.db_health import DatabaseState
+from natprog.api.headers import SecurityHeaders
+from natprog.api.logs import scrub_access_log
+from natprog.api.ratelimit import Limits
 from natprog.api.routes import admin, flow, health, participant, prolific
 from natprog.api.services import Services
+from natprog.api.strict_json import BodyGuard, SafeJSONResponse
 from natprog.jobs import JobRunner
 from natprog.settings import Settings, get_settings
-from natprog.study.errors import StudyError
 
 FRONTEND = Path(__file__).resolve().parents[3] / "frontend" / "dist"
-
-
-def _location(loc: tuple) -> str:
-    parts = [str(p) for p in loc if p not in ("body", "query", "path", "header")]
-    return ".".join(parts) or "request"
 
 
 def create_app(settings: Settings | None = None, runner: JobRunner | None = None) -> FastAPI:
@@ -31,6 +30,7 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         services = Services(settings, runner)
+        app.state.database_state.watch(services.engine, services.sessions)
         services.start()
         app.state.services = services
         try:
@@ -43,28 +43,20 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
         summary="Generational human–AI teaching studies: CraftLite with DP, DS and NP.",
         version="0.1.0",
         lifespan=lifespan,
+        # Every answer encodes, even of values stored before bodies were checked.
+        default_response_class=SafeJSONResponse,
     )
 
-    @app.exception_handler(StudyError)
-    async def study_error(_: Request, err: StudyError) -> JSONResponse:
-        body = (
-            {"detail": err.message}
-            if err.code is None
-            else {"detail": err.message, "code": err.code}
-        )
-        return JSONResponse(body, status_code=err.status)
-
-    @app.exception_handler(RequestValidationError)
-    async def invalid_request(_: Request, err: RequestValidationError) -> JSONResponse:
-        """One readable sentence per problem, e.g. "hint: String should have at most 500
-        characters", instead of pydantic's nested structure."""
-        problems = [f"{_location(e['loc'])}: {e['msg']}" for e in err.errors()]
-        return JSONResponse(
-            {"detail": "; ".join(problems), "errors": err.errors()}, status_code=422
-        )
+    scrub_access_log()  # no Prolific IDs in the access log
+    app.state.database_state = DatabaseState()
+    app.state.limits = Limits(settings)
+    errors.install(app)
 
     # Compress responses: the Blockly bundle is ~1 MB raw, ~0.3 MB gzipped.
     app.add_middleware(GZipMiddleware, minimum_size=1024)
+    # Outermost of these: no route ever sees a body that is too big, not JSON, or not storable.
+    app.add_middleware(BodyGuard)
+    app.add_middleware(SecurityHeaders)  # outermost: on every answer, refusals included
     app.include_router(health.router)
     app.include_router(participant.router)
     app.include_router(admin.router)
@@ -83,8 +75,12 @@ def _mount_frontend(app: FastAPI) -> None:
     async def frontend(path: str) -> Response:
         if path.startswith("api/"):
             return JSONResponse({"detail": f"no API route /{path}"}, status_code=404)
-        file = (FRONTEND / path).resolve()
-        if path and FRONTEND in file.parents and file.is_file():
+        try:
+            file = (FRONTEND / path).resolve()
+            found = bool(path) and FRONTEND in file.parents and file.is_file()
+        except (ValueError, OSError):  # a NUL byte or an over-long name: no such file
+            found = False
+        if found:
             # Vite names built assets by their content hash: they can be cached for good.
             immutable = path.startswith("assets/")
             headers = (

@@ -133,6 +133,11 @@ class ExperimentConfig(BaseModel):
     base_seed: int = Field(default=0, ge=0, le=1_000_000)
     proposer: Literal["distance", "naive"] = "distance"
     max_len: int = Field(default=5, ge=1, le=8)
+    # Resource caps (natprog.study.limits): what one participant and one chain may add to a
+    # library, so that a session's view and a teach stay fast however a participant behaves.
+    max_macros_per_session: int = Field(default=40, ge=1, le=1000)
+    max_library_entries: int = Field(default=400, ge=1, le=5000)
+    max_macro_actions: int = Field(default=1000, ge=1, le=10_000)
     grace_minutes: float = Field(default=5.0, ge=0, le=120)
     completion_code: str = Field(default_factory=_code, pattern=CODE)
     no_place_code: str = Field(default_factory=_code, pattern=CODE)

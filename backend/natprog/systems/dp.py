@@ -76,12 +76,48 @@ class DPLibrary:
 
     def __init__(self, macros: list[Macro] | None = None) -> None:
         self.macros: dict[str, Macro] = {}
+        # (expanded length, nesting depth) of each macro, each computed once: checking a
+        # loaded library by expanding every macro took O(macros × actions), 0.8 s for 150
+        # macros of 10 000 actions on every request of the chain.
+        self._sizes: dict[str, tuple[int, int]] = {}
         for m in macros or []:
             if m.name in self.macros:
                 raise DPError(f"macro {m.name!r} is defined twice")
             self.macros[m.name] = m
         for name in self.macros:
-            self.expand([name])  # reject cycles and unknown names on load
+            self._size(name, ())  # reject cycles, unknown names and oversized macros on load
+
+    def _size(self, name: str, path: tuple[str, ...]) -> tuple[int, int]:
+        """(actions `name` expands to, macro levels it nests), with the limits `expand`
+        applies; `path` is the chain of macros being sized, to find cycles."""
+        known = self._sizes.get(name)
+        if known is not None:
+            return known
+        if name in path:
+            cycle = " → ".join((*path[path.index(name) :], name))
+            raise DPError(f"macro cycle: {cycle}")
+        macro = self.macros.get(name)
+        if macro is None:
+            raise DPError(f"unknown step {name!r}: not an action and no macro has that name")
+        length, depth = 0, 0
+        for step in macro.steps:
+            step = step.strip()
+            if is_action(step):
+                length += 1
+            else:
+                sub_length, sub_depth = self._size(step, (*path, name))
+                length, depth = length + sub_length, max(depth, sub_depth)
+        depth += 1
+        if depth > MAX_NESTING:
+            raise DPError(f"macros nest deeper than {MAX_NESTING} levels (via {name!r})")
+        if length > MAX_EXPANDED_ACTIONS:
+            raise DPError(f"the program expands to more than {MAX_EXPANDED_ACTIONS} actions")
+        self._sizes[name] = (length, depth)
+        return length, depth
+
+    def expanded_length(self, steps: list[str]) -> int:
+        """How many actions `steps` expand to, without expanding them."""
+        return sum(1 if is_action(s.strip()) else self._size(s.strip(), ())[0] for s in steps)
 
     def __len__(self) -> int:
         return len(self.macros)

@@ -1,26 +1,48 @@
-"""`GET /api/health`: is the server up, can it reach its database, are its workers alive."""
+"""`GET /api/health` (is the server up, is its database taking writes, are its workers alive)
+and `GET /api/ready` (may it be sent participants: database and, when enabled, the
+embedding model ready)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request, Response
+from pydantic import BaseModel, Field
 from sqlalchemy import text
 
+from natprog.api.db_health import sqlite_problem
 from natprog.api.deps import ServicesDep
 from natprog.api.responses.health import Health
 
 router = APIRouter(tags=["health"])
 
 
-@router.get("/api/health", response_model=Health)
-def health(services: ServicesDep) -> dict[str, Any]:
+def database_status(request: Request, services: ServicesDep) -> str:
+    """`ok`, or why not: unreachable, or writes failing (disk full, locked, at its limit)."""
     try:
-        with services.engine.connect() as conn:
+        # The read engine: on SQLite it does not wait for the write lock, so health answers
+        # at once even while a long write runs.
+        with services.read_engine.connect() as conn:
             conn.execute(text("SELECT 1"))
-        database = "ok"
+            conn.rollback()
+        if services.engine.dialect.name == "sqlite":
+            problem = sqlite_problem(services.read_engine)
+            if problem:
+                return problem
     except Exception as err:  # reported, not raised: a health check must always answer
-        database = f"error: {type(err).__name__}"
+        return f"error: {type(err).__name__}"
+    return request.app.state.database_state.problem() or "ok"
+
+
+@router.get(
+    "/api/health",
+    response_model=Health,
+    responses={503: {"model": Health, "description": "The database is failing."}},
+)
+def health(request: Request, response: Response, services: ServicesDep) -> dict[str, Any]:
+    database = database_status(request, services)
+    if database != "ok":
+        response.status_code = 503
     stats = services.runner.stats()
     return {
         "status": "ok" if database == "ok" else "degraded",
@@ -29,3 +51,33 @@ def health(services: ServicesDep) -> dict[str, Any]:
         "workers": len(stats.get("workers") or []),
         "jobs": {"queued": stats.get("queued"), "running": stats.get("running")},
     }
+
+
+class Ready(BaseModel):
+    ready: bool
+    database: str = Field(description="`ok`, or why the database cannot take writes.")
+    embeddings: str = Field(description="`ok`, `loading`, or `disabled`.")
+
+
+def embeddings_status(services: ServicesDep) -> str:
+    if not services.settings.embeddings:
+        return "disabled"
+    from natprog.embeddings import default_embedder
+
+    return "ok" if default_embedder().loaded else "loading"
+
+
+@router.get(
+    "/api/ready",
+    response_model=Ready,
+    responses={503: {"model": Ready, "description": "Not ready yet, or the database failing."}},
+)
+def ready(request: Request, response: Response, services: ServicesDep) -> dict[str, Any]:
+    """For a load balancer or a launch script: 200 once participants can be served in full
+    (the database takes writes; the embedding model, when enabled, is loaded), else 503."""
+    database = database_status(request, services)
+    embeddings = embeddings_status(services)
+    is_ready = database == "ok" and embeddings in ("ok", "disabled")
+    if not is_ready:
+        response.status_code = 503
+    return {"ready": is_ready, "database": database, "embeddings": embeddings}
