@@ -1,0 +1,30 @@
+// The Prolific endpoints of the console (backend/natprog/api/routes/prolific.py), behind the
+// admin token, through the generated client.
+import { apiClient, call, type Schemas } from '../client';
+
+export type ProlificStatus = Schemas['ProlificStatus'];
+export type PayReport = Schemas['PayReport'];
+export type SyncResult = Schemas['SyncResult'];
+
+export function prolificApi(token: string) {
+  const client = apiClient(token);
+  const experiment = (id: string) => ({ params: { path: { experiment_id: id } } });
+  return {
+    status: (id: string) => call(client.GET('/api/admin/experiments/{experiment_id}/prolific', experiment(id))),
+    publish: (id: string, draft: boolean) =>
+      call(client.POST('/api/admin/experiments/{experiment_id}/prolific/publish', { ...experiment(id), body: { draft } })),
+    sync: (id: string) => call(client.POST('/api/admin/experiments/{experiment_id}/prolific/sync', experiment(id))),
+    approve: (id: string) => call(client.POST('/api/admin/experiments/{experiment_id}/prolific/approve', experiment(id))),
+    pay: (id: string, dryRun: boolean) =>
+      call(client.POST('/api/admin/experiments/{experiment_id}/prolific/pay', { ...experiment(id), body: { dry_run: dryRun } })),
+  };
+}
+
+export type ProlificApi = ReturnType<typeof prolificApi>;
+
+/** £1.50 / $1.50: Prolific pays in GBP or USD. */
+export function money(amount: number | null | undefined, currency: string): string {
+  if (amount === null || amount === undefined) return '?';
+  const symbol = currency === 'GBP' ? '£' : currency === 'USD' ? '$' : `${currency} `;
+  return `${symbol}${amount.toFixed(2)}`;
+}
