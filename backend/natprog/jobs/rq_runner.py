@@ -82,6 +82,7 @@ class RqRunner:
         self._state = "new"
         self._thread: threading.Thread | None = None
         self._counts = {"submitted": 0, "cancelled_queued": 0, "stopped_hard": 0}
+        self._down_since: float | None = None
 
     def start(self, on_done: OnDone, on_start: Callable[[str, int], None] | None = None) -> None:
         self._on_done = on_done
@@ -133,8 +134,23 @@ class RqRunner:
         return False
 
     def active(self) -> list[str]:
-        """Ids of the jobs waiting in the queue (running ones are their workers' to keep)."""
-        return list(self._queue.get_job_ids())
+        """Ids of the jobs waiting in the queue (running ones are their workers' to keep).
+
+        Empty while Redis is unreachable: the jobs it held are then no longer kept alive,
+        and end as lost (their participants may search again once it is back)."""
+        try:
+            ids = list(self._queue.get_job_ids())
+        except RedisError as err:
+            if self._down_since is None:
+                self._down_since = time.monotonic()
+                log.error("the search queue is unreachable: %s", err)
+            return []
+        if self._down_since is not None:
+            log.warning(
+                "the search queue is back after %.1f s", time.monotonic() - self._down_since
+            )
+            self._down_since = None
+        return ids
 
     def stats(self) -> dict[str, Any]:
         """Queue depth, running jobs and live workers, as Redis knows them; never raises."""

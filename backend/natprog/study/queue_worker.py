@@ -142,6 +142,14 @@ class PlannerWorker(Worker):
         kwargs.setdefault("work_horse_killed_handler", _record_crash)
         super().__init__(*args, **kwargs)
 
+    def heartbeat(self, timeout: int | None = None, pipeline: Any = None) -> None:
+        super().heartbeat(timeout, pipeline)
+        if pipeline is None and not self.connection.hexists(self.key, "birth"):
+            # Redis came back without its data (no persistence): register again, so that
+            # the API counts this worker and can send it stop-job commands.
+            self.connection.delete(self.key)
+            self.register_birth()
+
 
 def run_workers(processes: int) -> None:
     """Run `processes` worker processes (restarted if they die) until SIGINT/SIGTERM."""
