@@ -2,8 +2,8 @@
 into alternative NP decompositions.
 
 It finds the same first plan as the paper's literal enumeration (`baseline.py`) — sequences of
-length 1, 2, … in beam order, each NP sub-problem expanded depth-first in inner-propose order —
-but shares work between candidates:
+length 1, 2, … in beam order, and for each sequence its NP sub-problems expanded depth-first in
+inner-propose order, left to right — but shares work between candidates:
 
 - prefix sharing: candidates are the paths of one search tree, so a common prefix is executed
   once, and a prefix is abandoned at its first failing action;
@@ -211,38 +211,55 @@ class Search:
         self._before = start.counts[self._g]
         self._failed: set[tuple[State, int]] = set()
         for length in range(1, max_len + 1):
-            steps = self._dfs(start, length)
+            steps = self._dfs({start: None}, length)
             if steps is not None:
                 return root_tree(goal, hint, steps)
         return None
 
-    def _dfs(self, state: State, left: int) -> list[Realised] | None:
-        """The first plan of exactly `left` more steps from `state`, in beam order."""
-        if left == 0:
-            return [] if state.counts[self._g] > self._before else None
+    def _dfs(self, frontier: dict[State, _Path], left: int) -> list[Realised] | None:
+        """The first plan of exactly `left` more beam elements from the states of `frontier`.
+
+        The literal enumeration fixes the sequence of beam elements first and only then
+        tries the inner choices (the solutions of each sub-problem, left to right). So the
+        search walks sequences in beam order, and carries for each prefix of elements the
+        frontier of every state its inner choices reach, in the order the literal
+        enumeration first reaches them, each with the first path that does: paths that
+        meet in one state share their future, so only the first is kept. The first plan
+        is the first path whose end state has the goal once more.
+        """
         failed = self._failed
-        if (state, left) in failed:
-            return None
-        # Inputs that cannot help are skipped unexecuted: with both slots full they fail,
-        # a crafted item not in the inventory cannot be input, and an input as the last
-        # step cannot make the goal (a shorter plan would have been found already).
-        no_inputs = left == 1 or len(state.slots) == 2
-        counts = state.counts
+        last = left == 1
+        g, before, goal = self._g, self._before, self._goal
+        poll = self.budget.poll
         for element in self._beam:
-            if (
-                type(element) is int
-                and element < N_ITEMS
-                and (no_inputs or (element not in RAW_IDS and counts[element] == 0))
-            ):
+            # Inputs that cannot help are skipped unexecuted: with both slots full they
+            # fail, a crafted item not in the inventory cannot be input, and an input as
+            # the last step cannot make the goal (a shorter plan would have been found).
+            is_input = type(element) is int and element < N_ITEMS
+            if is_input and last:
                 continue
-            for nxt, realised in self._apply(element, state, self._goal):
-                self.budget.poll()
-                rest = self._dfs(nxt, left - 1)
-                if rest is not None:
-                    return [realised, *rest]
+            crafted_input = is_input and element not in RAW_IDS
+            nxt: dict[State, _Path] = {}
+            for state, path in frontier.items():
+                if is_input and (
+                    len(state.slots) == 2 or (crafted_input and state.counts[element] == 0)
+                ):
+                    continue
+                for end, realised in self._apply(element, state, goal):
+                    poll()
+                    if last:
+                        if end.counts[g] > before:
+                            return _unwind((path, realised))
+                    elif end not in nxt and (end, left - 1) not in failed:
+                        nxt[end] = (path, realised)
+            if nxt:
+                found = self._dfs(nxt, left - 1)
+                if found is not None:
+                    return found
+        # Every sequence of `left` elements was tried from every state of the frontier.
         if len(failed) >= MEMO_LIMIT:
             failed.clear()
-        failed.add((state, left))
+        failed.update((state, left) for state in frontier)
         return None
 
 

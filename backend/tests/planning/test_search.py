@@ -152,3 +152,23 @@ def test_bad_problems_are_refused() -> None:
         solve(NPLibrary(), ALL_A, EMPTY, "dragon", "x")
     with pytest.raises(ValueError, match="empty"):
         solve(NPLibrary(), ALL_A, EMPTY, "brick", " ")
+
+
+def test_the_sequence_of_beam_elements_is_fixed_before_the_inner_choices() -> None:
+    """Regression: the literal enumeration tries (plank, paper) with every decomposition of
+    plank before (plank, craft). Trying every continuation of plank's first decomposition
+    first found a 9-action plan (two planks, then a bare craft of what it left in the slots)
+    where the literal enumeration's is 6 actions."""
+    lib = NPLibrary()
+    steps = lambda *a: tuple(A(x) for x in a)  # noqa: E731
+    lib.add(Decomposition("paper", "paper", steps("input wood_plank", "input grass", "craft")))
+    lib.add(Decomposition("wood_plank", "plank", steps("input wood", "input wood", "craft")))
+    two = ("input wood", "input wood", "craft") * 2 + ("input wood_plank", "input grass")
+    lib.add(Decomposition("wood_plank", "two planks, one in a slot with grass", steps(*two)))
+    kw = dict(proposer="naive", max_len=2, timeout=None)
+    fast = solve(lib, ALL_A, EMPTY, "paper", "paper", **kw)
+    slow = baseline_solve(lib, ALL_A, EMPTY, "paper", "paper", **kw)
+    assert slow.actions == ["input wood", "input wood", "craft"] + [
+        "input wood_plank", "input grass", "craft"
+    ]  # fmt: skip
+    assert fast.to_json()["tree"] == slow.to_json()["tree"]
