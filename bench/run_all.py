@@ -19,6 +19,7 @@ from common import BENCH_DIR, RESULTS_DIR, machine_info, markdown_table, met, pr
 
 BENCHMARKS: tuple[str, ...] = (
     "planner_vs_baseline",
+    "planner_differential",
     "library_hit",
     "adaptation",
     "cancel_latency",
