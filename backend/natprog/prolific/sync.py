@@ -33,7 +33,8 @@ from natprog.study.states import SessionStatus
 log = logging.getLogger("natprog.prolific")
 
 FREES_SLOT = frozenset({"RETURNED", "TIMED-OUT", "REJECTED"})
-ACTIVE_STUDY = frozenset({"ACTIVE", "PAUSED", "PUBLISHING", "SCHEDULED"})
+# Polled until COMPLETED: a stopped study (AWAITING REVIEW) still has submissions to approve.
+ACTIVE_STUDY = frozenset({"ACTIVE", "PAUSED", "PUBLISHING", "SCHEDULED", "AWAITING REVIEW"})
 
 
 @dataclass(frozen=True)
@@ -201,6 +202,26 @@ def update_places(
     return places
 
 
+# The experiment's status → what its Prolific study should do (from the statuses it can).
+FOLLOW = {
+    "paused": ("PAUSE", {"ACTIVE"}),
+    "live": ("START", {"PAUSED"}),
+    "finished": ("STOP", {"ACTIVE", "PAUSED"}),
+}
+
+
+def follow_status(
+    db: Session, client: ProlificClient, study: ProlificStudy, experiment_status: str
+) -> None:
+    """Pausing, resuming or finishing the experiment pauses, resumes or stops the study, so
+    Prolific does not send people to an experiment that would turn them away."""
+    action, when = FOLLOW.get(experiment_status, ("", set()))
+    if study.status in when:
+        study.status = client.transition_study(study.study_id, action).status
+        events.log(db, study.experiment_id, "prolific_study", {"action": action})
+        db.commit()
+
+
 def sync(db: Session, client: ProlificClient, experiment_id: str) -> SyncReport:
     """One full poll: statuses, freed slots, approvals (if auto), places."""
     study = study_of(db, experiment_id)
@@ -209,6 +230,7 @@ def sync(db: Session, client: ProlificClient, experiment_id: str) -> SyncReport:
     report = SyncReport()
     remote = client.get_study(study.study_id)
     study.status = remote.status
+    follow_status(db, client, study, experiment.status)
     subs = client.submissions(study.study_id)
     for s in subs:
         result = apply_status(db, experiment_id, s.id, s.participant_id, s.status, "poll")

@@ -194,3 +194,20 @@ def test_duplicate_webhooks_delivered_at_once_are_applied_once(study, fake) -> N
     ]
     assert [e["kind"] for e in events].count("session_abandoned") == 1
     assert [e["kind"] for e in events].count("prolific_submission") == 1
+
+
+def test_pausing_resuming_and_finishing_the_experiment_follow_on_prolific(study) -> None:
+    s = study()
+    s.publish()
+    for status, remote in (
+        ("paused", "PAUSED"),
+        ("live", "ACTIVE"),
+        ("finished", "AWAITING REVIEW"),
+    ):
+        r = s.app.post(
+            f"/api/admin/experiments/{s.id}/status", json={"status": status}, headers=ADMIN
+        )
+        assert r.status_code == 200, r.text
+        s.sync()
+        assert s.remote()["status"] == remote
+        assert s.admin("GET", "/prolific").json()["status"] == remote
