@@ -12,6 +12,7 @@ import re
 import secrets
 from collections import Counter
 from dataclasses import dataclass
+from typing import Any
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
@@ -31,6 +32,7 @@ from natprog.study import events
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict, Invalid, NotFound
 from natprog.study.sessions import ENDED, end_code
+from natprog.study.states import ExperimentStatus, LibraryStatus, Phase, SessionStatus, SlotStatus
 
 PROLIFIC_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 WAIT_SECONDS = 15
@@ -71,36 +73,38 @@ def _free_slot(db: Session, experiment: Experiment) -> tuple[Slot | None, bool]:
     open, the least advanced chain wins; ties go to the condition with fewest sessions so
     far (balancing conditions), then to the earliest batch.
     """
+    # Plain columns, not Slot objects: every entry reads every slot of the experiment, under
+    # the experiment's lock, and loading them as ORM objects took most of an entry's time.
     rows = db.execute(
-        select(Slot, Chain.condition, Batch.index)
+        select(Slot.id, Slot.chain_id, Slot.generation, Slot.status, Chain.condition, Batch.index)
         .join(Chain, Chain.id == Slot.chain_id)
         .join(Batch, Batch.id == Chain.batch_id)
-        .where(Slot.experiment_id == experiment.id, Slot.status != "completed")
+        .where(Slot.experiment_id == experiment.id, Slot.status != SlotStatus.COMPLETED)
         .order_by(Slot.chain_id, Slot.generation)
     ).all()
-    lowest: dict[int, tuple[Slot, str, int]] = {}
-    for slot, condition, batch in rows:
-        lowest.setdefault(slot.chain_id, (slot, condition, batch))
+    lowest: dict[int, tuple[Any, str, int]] = {}
+    for row in rows:
+        lowest.setdefault(row.chain_id, (row, row.condition, row.index))
     per_condition = Counter(
         dict(
             db.execute(
                 select(StudySession.condition, func.count())
                 .where(
                     StudySession.experiment_id == experiment.id,
-                    StudySession.status != "abandoned",
+                    StudySession.status != SessionStatus.ABANDONED,
                     StudySession.pilot.is_(False),
                 )
                 .group_by(StudySession.condition)
             ).all()
         )
     )
-    open_ = [(s, c, b) for s, c, b in lowest.values() if s.status == "open"]
+    open_ = [(s, c, b) for s, c, b in lowest.values() if s.status == SlotStatus.OPEN]
     if not open_:
         return None, bool(lowest)
-    slot, _, _ = min(
+    best, _, _ = min(
         open_, key=lambda x: (x[0].generation, per_condition[x[1]], x[2], x[0].chain_id)
     )
-    return slot, True
+    return db.get(Slot, best.id), True
 
 
 def enter(
@@ -153,7 +157,7 @@ def _come_back(
         .where(StudySession.participant_id == participant.id)
         .order_by(StudySession.id.desc())
     ).first()
-    if session is not None and session.status != "abandoned":
+    if session is not None and session.status != SessionStatus.ABANDONED:
         if participant.prolific_session_id != ids.session:
             raise Conflict(
                 "this Prolific ID is already taking part from another Prolific session "
@@ -174,19 +178,19 @@ def _come_back(
 
 def _closed(experiment: Experiment, config: ExperimentConfig) -> Entry | None:
     """The answer when the study is not taking anyone now, or None when it is live."""
-    if experiment.status == "paused":
+    if experiment.status == ExperimentStatus.PAUSED:
         return Entry(
             "wait",
             retry_after=WAIT_SECONDS,
             completion_code=config.no_place_code,
             message="the study is paused; please wait a moment",
         )
-    if experiment.status != "live":
+    if experiment.status != ExperimentStatus.LIVE:
         # A draft or finished study: said so, and no code (nothing here is payable).
         return Entry(
             "no_place",
             message="this study has not opened yet"
-            if experiment.status == "draft"
+            if experiment.status == ExperimentStatus.DRAFT
             else "this study is closed and no longer takes participants",
         )
     return None
@@ -231,7 +235,7 @@ def _lease(db: Session, experiment: Experiment, slot: Slot, ids: _ProlificIds) -
     assert chain is not None
     library_size = db.scalar(
         select(func.count(LibraryEntry.id)).where(
-            LibraryEntry.chain_id == chain.id, LibraryEntry.status == "committed"
+            LibraryEntry.chain_id == chain.id, LibraryEntry.status == LibraryStatus.COMMITTED
         )
     )
     session = StudySession(
@@ -243,8 +247,8 @@ def _lease(db: Session, experiment: Experiment, slot: Slot, ids: _ProlificIds) -
         generation=slot.generation,
         condition=chain.condition,
         seed=slot.seed,
-        status="active",
-        phase="consent",
+        status=SessionStatus.ACTIVE,
+        phase=Phase.CONSENT,
         state=EMPTY.to_json(),
         built=[],
         submissions=0,
@@ -254,7 +258,7 @@ def _lease(db: Session, experiment: Experiment, slot: Slot, ids: _ProlificIds) -
     )
     db.add(session)
     db.flush()
-    slot.status, slot.session_id, slot.leased_at = "leased", session.id, now
+    slot.status, slot.session_id, slot.leased_at = SlotStatus.LEASED, session.id, now
     events.log(
         db,
         experiment.id,

@@ -1,7 +1,9 @@
 """The participant API: entry from a Prolific link, then everything a session does.
 
 Every route that changes something returns only after its change and its event are
-committed (see `natprog.study.sessions`).
+committed (see `natprog.study.sessions`). Writes go through `caller.write` (api/deps.py): the
+session re-read under its row lock, the whole transaction in one thread-pool call; the view
+a write route answers with is read afterwards, outside SQLite's write queue.
 """
 
 from __future__ import annotations
@@ -104,11 +106,8 @@ async def get_session(caller: CallerDep) -> dict[str, Any]:
     dependencies=PARTICIPANT_AUTH,
 )
 async def set_phase(body: PhaseBody, caller: CallerDep) -> dict[str, Any]:
-    def work(db: Session, session: StudySession) -> dict[str, Any]:
-        sessions.advance(db, session, body.phase, body.agree)
-        return sessions.view(db, session)
-
-    return await caller.write(work)
+    await caller.write(lambda db, session: sessions.advance(db, session, body.phase, body.agree))
+    return await caller.read(sessions.view)
 
 
 @router.post(
@@ -128,11 +127,8 @@ async def finish(body: FinishBody, caller: CallerDep) -> dict[str, Any]:
     dependencies=PARTICIPANT_AUTH,
 )
 async def dp_run(body: ProgramBody, caller: CallerDep) -> dict[str, Any]:
-    def work(db: Session, session: StudySession) -> dict[str, Any]:
-        result = sessions.dp_run(db, session, body.program)
-        return {**result, "session": sessions.view(db, session)}
-
-    return await caller.write(work)
+    result = await caller.write(lambda db, session: sessions.dp_run(db, session, body.program))
+    return {**result, "session": await caller.read(sessions.view)}
 
 
 @router.post(
@@ -142,11 +138,10 @@ async def dp_run(body: ProgramBody, caller: CallerDep) -> dict[str, Any]:
     dependencies=PARTICIPANT_AUTH,
 )
 async def dp_teach(body: TeachBody, caller: CallerDep) -> dict[str, Any]:
-    def work(db: Session, session: StudySession) -> dict[str, Any]:
-        macro = sessions.dp_teach(db, session, body.name, body.program)
-        return {"macro": macro, "session": sessions.view(db, session)}
-
-    return await caller.write(work)
+    macro = await caller.write(
+        lambda db, session: sessions.dp_teach(db, session, body.name, body.program)
+    )
+    return {"macro": macro, "session": await caller.read(sessions.view)}
 
 
 @router.post(
