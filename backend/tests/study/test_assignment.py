@@ -38,11 +38,11 @@ def test_fifty_participants_at_once_for_six_open_slots(factory) -> None:
     errors: list[BaseException] = []
 
     def enter(i: int) -> None:
-        pid = f"p{i % 45}"  # five PIDs enter twice, as a double click or a second tab would
+        pid = f"p{i % 45}"  # five PIDs enter twice (same Prolific session): a double click
         try:
             barrier.wait()
             with factory() as db:
-                entry = assignment.enter(db, exp, pid, "study", f"s{i}")
+                entry = assignment.enter(db, exp, pid, "study", f"s{i % 45}")
             results[f"{pid}#{i}"] = entry.kind
         except BaseException as err:
             errors.append(err)
