@@ -72,6 +72,10 @@ class RunnerUnavailable(RuntimeError):
     """The runner cannot take jobs right now (its queue is unreachable); nothing was queued."""
 
 
+OnDone = Callable[[JobOutcome], None]
+OnStart = Callable[[str, int], None]
+
+
 @runtime_checkable
 class JobRunner(Protocol):
     """Runs planner searches off the server's threads and reports each exactly once.
@@ -86,7 +90,10 @@ class JobRunner(Protocol):
 
     holder: str
 
-    def start(self, on_done: Callable[[JobOutcome], None]) -> None: ...
+    def start(self, on_done: OnDone, on_start: OnStart | None = None) -> None:
+        """Begin running jobs: `on_done` gets each job's one outcome; `on_start`, when given,
+        is told (job id, worker pid) as a worker picks a job up, so it shows as running."""
+        ...
 
     def submit(self, request: PlanRequest) -> None: ...
 

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from natprog.craftlite import LEAF_ITEMS
 
 Condition = Literal["dp", "ds", "np"]
+CONDITIONS: tuple[Condition, ...] = ("dp", "ds", "np")
 
 
 class Question(BaseModel):
@@ -123,7 +124,7 @@ class ExperimentConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field(default="CraftLite study", min_length=1, max_length=200)
-    conditions: list[Condition] = Field(default_factory=lambda: ["dp", "ds", "np"], min_length=1)
+    conditions: list[Condition] = Field(default_factory=lambda: list(CONDITIONS), min_length=1)
     generations: int = Field(default=12, ge=1, le=100)
     session_minutes: float = Field(default=10.0, gt=0, le=120)
     solver_timeout: float = Field(default=30.0, gt=0, le=300)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import secrets
+from collections.abc import Sequence
 from typing import Any
 
 from sqlalchemy import func, select
@@ -77,7 +78,7 @@ def launch(
     db: Session,
     experiment: Experiment,
     batches: int,
-    conditions: list[str] | None = None,
+    conditions: Sequence[str] | None = None,
     live: bool = True,
 ) -> list[Batch]:
     """Add `batches` batches (one chain per condition, seed-matched) and make it live.
@@ -138,9 +139,10 @@ def launch(
     return created
 
 
-def set_status(db: Session, experiment: Experiment, status: str) -> Experiment:
+def set_status(db: Session, experiment: Experiment, status: str | ExperimentStatus) -> Experiment:
     if status not in TRANSITIONS:
         raise Conflict(f"unknown status {status!r}")
+    status = ExperimentStatus(status)
     if experiment.status not in TRANSITIONS[status]:
         raise Conflict(f"an experiment that is {experiment.status} cannot become {status}")
     if status == ExperimentStatus.LIVE and not db.scalar(

@@ -189,7 +189,7 @@ def apply_outcome(db: Session, outcome: JobOutcome) -> None:
     if job.status in FINAL:
         return
     now = utcnow()
-    job.status, job.result, job.error = outcome.status, outcome.result, outcome.error
+    job.status, job.result, job.error = JobStatus(outcome.status), outcome.result, outcome.error
     job.finished_at, job.seconds = now, outcome.seconds
     job.started_at = job.started_at or job.created_at
     payload: dict[str, Any] = {
@@ -251,7 +251,7 @@ def fail_lost(db: Session, older_than: float | None = None) -> int:
         query = query.where(PlannerJob.created_at < utcnow() - timedelta(seconds=older_than))
     lost = list(db.scalars(query))
     for job in lost:
-        job.status, job.finished_at = "error", utcnow()
+        job.status, job.finished_at = JobStatus.ERROR, utcnow()
         job.error = "the search was lost: the server process running it stopped"
         session = db.get(StudySession, job.session_id)
         events.log(

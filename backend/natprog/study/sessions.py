@@ -314,7 +314,7 @@ def advance(db: Session, session: StudySession, to: str, agree: bool | None = No
         job = active_job(db, session)
         if job is not None:
             job.cancel_requested = True
-    previous, session.phase, session.phase_started_at = session.phase, to, now
+    previous, session.phase, session.phase_started_at = session.phase, Phase(to), now
     events.log(db, session.experiment_id, "phase", {"from": previous, "to": to}, session)
     db.commit()
     return session
