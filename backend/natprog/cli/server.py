@@ -101,6 +101,13 @@ def _token_line(settings: Settings) -> str:
     return f"in {settings.data_dir / 'admin_token'} (not printed: this output may be a log)"
 
 
+# uvicorn closes an idle connection after 5 s by default. A client that sends its next
+# request just as the server closes it gets a reset with no answer (the load test saw these
+# as ReadErrors on busy machines); idle connections are kept as long as a reverse proxy's
+# usual default instead, longer than a participant's page leaves one idle between polls.
+KEEP_ALIVE_SECONDS = 75
+
+
 @app.command("serve")
 def serve_command(
     host: Annotated[str, typer.Option("--host", help="Interface to listen on.")] = "127.0.0.1",
@@ -149,9 +156,16 @@ def serve_command(
             host=host,
             port=port,
             log_level="info",
+            timeout_keep_alive=KEEP_ALIVE_SECONDS,
         )
         return
-    uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
+    uvicorn.run(
+        create_app(settings),
+        host=host,
+        port=port,
+        log_level="info",
+        timeout_keep_alive=KEEP_ALIVE_SECONDS,
+    )
 
 
 @app.command("worker")

@@ -1,0 +1,402 @@
+"""A simulated participant: an HTTP client that plays a session as a person would."""
+
+from __future__ import annotations
+
+import asyncio
+import random
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import httpx
+
+from loadtest.metrics import CancelSample, JobSample, Metrics
+from loadtest.server import seed_library
+from loadtest.settings import (
+    ARRIVAL_SPREAD,
+    CANCEL_DELAY,
+    CANCEL_POLL,
+    CANCEL_SHARE,
+    FINAL,
+    HEARTBEAT,
+    HTTP_TIMEOUT,
+    JOB_POLL,
+    JOB_WAIT_CAP,
+    PROBE_CANCEL_DELAY,
+    PROBE_GOALS,
+    STATE_POLL,
+    THINK,
+    WORKSPACE_SAVE,
+)
+from natprog.craftlite import RAW
+
+
+def dp_program(recipes: dict[str, list[str]], item: str) -> list[str]:
+    """The actions that make `item` from raw materials (its crafting tree, inputs first)."""
+    if item in RAW:
+        return []
+    a, b = recipes[item]
+    return [*dp_program(recipes, a), *dp_program(recipes, b), f"input {a}", f"input {b}", "craft"]
+
+
+def min_actions(recipes: dict[str, list[str]], item: str) -> int:
+    return len(dp_program(recipes, item))
+
+
+class Client:
+    """One participant's (or the experimenter's) side of the HTTP API, timing every request.
+
+    Its own connection pool per participant, as each browser would have.
+    """
+
+    def __init__(self, base: str, metrics: Metrics, token: str | None = None) -> None:
+        self.metrics = metrics
+        self.http = httpx.AsyncClient(
+            base_url=base,
+            timeout=HTTP_TIMEOUT,
+            limits=httpx.Limits(max_connections=8, max_keepalive_connections=8),
+        )
+        self.headers: dict[str, str] = {}
+        if token:
+            self.auth(token)
+
+    def auth(self, token: str) -> None:
+        self.headers = {"Authorization": f"Bearer {token}"}
+
+    async def call(
+        self,
+        method: str,
+        template: str,
+        path: str | None = None,
+        body: Any = None,
+        *,
+        expect: Sequence[int] = (200,),
+        allowed: Sequence[int] = (),
+    ) -> httpx.Response | None:
+        """Send one request; record its latency under "METHOD template" and any error.
+
+        `allowed` are 4xx answers the request was meant to provoke (an invalid program): they
+        are counted, not errors. Returns None when there was no usable answer.
+        """
+        endpoint = f"{method} {template}"
+        t0 = time.perf_counter()
+        try:
+            r = await self.http.request(method, path or template, json=body, headers=self.headers)
+        except httpx.HTTPError as err:
+            self.metrics.request(endpoint, t0, ok=False)
+            self.metrics.error(endpoint, type(err).__name__, str(err))
+            return None
+        good = r.status_code in expect or r.status_code in allowed
+        self.metrics.request(endpoint, t0, ok=good)
+        if r.status_code in expect:
+            return r
+        if r.status_code in allowed:
+            self.metrics.expected[endpoint, r.status_code] += 1
+            return r
+        self.metrics.error(endpoint, str(r.status_code), r.text)
+        return None
+
+    async def close(self) -> None:
+        await self.http.aclose()
+
+
+@dataclass
+class Run:
+    """What every participant of one run shares."""
+
+    base: str
+    url: str
+    metrics: Metrics
+    start: float  # monotonic: when the participants start arriving
+    deadline: float  # monotonic: the last participant's time is up
+    hard_deadline: float  # monotonic: every loop stops by this
+    workspace: bool  # the server has PUT /api/session/workspace
+    probe_entries: list[dict[str, Any]]
+
+
+class Participant:
+    """A simulated participant: entry, consent, instructions, the task, the questionnaire."""
+
+    def __init__(self, run: Run, index: int, experiment_id: str, *, probe: bool = False) -> None:
+        self.run = run
+        self.m = run.metrics
+        self.index = index
+        self.experiment_id = experiment_id
+        self.probe = probe
+        self.pid = f"{'probe' if probe else 'load'}{index:03d}"
+        self.rng = random.Random(f"load_api/{index}")
+        self.client = Client(run.base, run.metrics)
+        self.session_id = 0
+        self.mode = ""
+        self.recipes: dict[str, list[str]] = {}
+        self.goals: list[str] = []
+        self.workspace_rev = 0
+        self.macros: list[str] = []
+        # Arrivals are spread over ARRIVAL_SPREAD seconds and every session lasts as long, so
+        # the ends are spread too: 50 questionnaires submitted in the same instant would be a
+        # burst that a real study (each session with its own timer) does not see.
+        self.arrival = self.rng.uniform(0.0, ARRIVAL_SPREAD)
+        self.end = run.deadline - ARRIVAL_SPREAD + self.arrival
+
+    # -- helpers ----------------------------------------------------------------------------
+    def time_left(self) -> float:
+        return self.end - time.monotonic()
+
+    async def think(self, lo: float, hi: float) -> None:
+        """A pause, cut short at the deadline so that the run ends on time."""
+        await asyncio.sleep(max(0.0, min(self.rng.uniform(lo, hi), self.time_left())))
+
+    async def call(
+        self, method: str, template: str, path: str | None = None, body: Any = None, **kw: Any
+    ) -> httpx.Response | None:
+        return await self.client.call(method, template, path, body, **kw)
+
+    # -- the session ------------------------------------------------------------------------
+    async def main(self) -> None:
+        try:
+            if not await self.enter():
+                return
+            await self.call("GET", "/api/session")
+            await self.think(1.0, 3.0)  # reads the consent page
+            body = {"phase": "instructions", "agree": True}
+            if await self.call("POST", "/api/session/phase", body=body) is None:
+                return
+            await self.ui_event("open_tutorial")
+            await self.think(2.0, 5.0)  # reads the instructions
+            r = await self.call("POST", "/api/session/phase", body={"phase": "task"})
+            if r is None:
+                return
+            state = r.json()
+            self.recipes = state["recipe_book"]
+            self.goals = [g["item"] for g in state["goals"]]
+            self.workspace_rev = state.get("workspace_rev") or 0
+            background = [
+                asyncio.create_task(self.poll_state()),
+                asyncio.create_task(self.heartbeats()),
+            ]
+            if self.run.workspace:
+                background.append(asyncio.create_task(self.save_workspace()))
+            try:
+                if self.probe:
+                    await self.probe_loop()
+                elif self.mode == "dp":
+                    await self.dp_loop()
+                else:
+                    await self.search_loop()
+            finally:
+                for task in background:
+                    task.cancel()
+                await asyncio.gather(*background, return_exceptions=True)
+            await self.finish()
+        finally:
+            await self.client.close()
+
+    async def enter(self) -> bool:
+        await asyncio.sleep(max(0.0, self.run.start + self.arrival - time.monotonic()))
+        await self.call(
+            "GET", "/api/experiments/{id}/public", f"/api/experiments/{self.experiment_id}/public"
+        )
+        body = {"PROLIFIC_PID": self.pid, "STUDY_ID": "loadtest", "SESSION_ID": f"s-{self.pid}"}
+        path = f"/api/experiments/{self.experiment_id}/enter"
+        r = await self.call("POST", "/api/experiments/{id}/enter", path, body)
+        if r is None:
+            return False
+        entry = r.json()
+        self.m.entries[entry["status"]] += 1
+        if entry["status"] != "session":
+            self.m.error("POST /api/experiments/{id}/enter", entry["status"], entry["message"])
+            return False
+        self.client.auth(entry["token"])
+        self.session_id = int(entry["session_id"])
+        if self.probe:
+            self.mode = "np"
+            await asyncio.to_thread(
+                seed_library, self.run.url, self.session_id, self.run.probe_entries
+            )
+            return True
+        view = await self.call("GET", "/api/session")
+        if view is None:
+            return False
+        self.mode = view.json()["mode"]
+        return True
+
+    async def finish(self) -> None:
+        """The questionnaire and the completion code, as a participant whose time is up."""
+        r = await self.call("POST", "/api/session/phase", body={"phase": "questionnaire"})
+        if r is None:
+            return
+        await asyncio.sleep(self.rng.uniform(0.0, 1.0))
+        answers = {"difficulty": self.rng.randint(1, 7), "strategy": "load test"}
+        r = await self.call("POST", "/api/session/finish", body={"answers": answers})
+        if r is not None and r.json().get("phase") == "done":
+            self.m.finished += 1
+
+    # -- what the page does in the background -----------------------------------------------
+    async def poll_state(self) -> None:
+        while self.time_left() > 0:
+            await asyncio.sleep(self.rng.uniform(*STATE_POLL))
+            await self.call("GET", "/api/session")
+
+    async def heartbeats(self) -> None:
+        await asyncio.sleep(self.rng.uniform(0.0, HEARTBEAT))
+        while self.time_left() > 0:
+            await self.call("POST", "/api/session/heartbeat")
+            await asyncio.sleep(HEARTBEAT)
+
+    async def save_workspace(self) -> None:
+        while self.time_left() > 0:
+            await asyncio.sleep(self.rng.uniform(*WORKSPACE_SAVE))
+            blocks = [{"type": "action", "id": f"b{i}"} for i in range(self.rng.randint(1, 30))]
+            body = {"workspace": {"blocks": blocks}, "base_rev": self.workspace_rev}
+            r = await self.call("PUT", "/api/session/workspace", body=body)
+            if r is not None:
+                self.workspace_rev = int(r.json()["workspace_rev"])
+
+    async def ui_event(self, kind: str) -> None:
+        await self.call("POST", "/api/session/events", body={"kind": kind, "payload": {}})
+
+    # -- direct programming -----------------------------------------------------------------
+    def easy_items(self) -> list[str]:
+        return [i for i, (a, b) in self.recipes.items() if a in RAW and b in RAW]
+
+    def no_recipe_pair(self) -> tuple[str, str] | None:
+        """Two raw materials that no recipe of this book takes: crafting them must fail."""
+        used = {tuple(sorted(ab)) for ab in self.recipes.values()}
+        free = [
+            (a, b) for i, a in enumerate(RAW) for b in RAW[i:] if tuple(sorted((a, b))) not in used
+        ]
+        return self.rng.choice(free) if free else None
+
+    async def dp_loop(self) -> None:
+        easy = self.easy_items()
+        while self.time_left() > 0:
+            await self.think(*THINK)
+            if self.time_left() <= 0:
+                break
+            roll = self.rng.random()
+            item = self.rng.choice(easy)
+            if roll < 0.35:
+                await self.dp_run("valid", dp_program(self.recipes, item))
+            elif roll < 0.50:
+                await self.dp_run(
+                    "valid (whole goal)", dp_program(self.recipes, self.rng.choice(self.goals))
+                )
+            elif roll < 0.60:
+                await self.dp_run("fails when run", ["craft"])
+            elif roll < 0.70 and (pair := self.no_recipe_pair()):
+                program = [f"input {pair[0]}", f"input {pair[1]}", "craft"]
+                await self.dp_run("fails when run", program)
+            elif roll < 0.78:
+                await self.dp_run("does not parse", ["input dragon", "craft"], invalid=True)
+            elif roll < 0.88 or not self.macros:
+                name = f"make {item} {len(self.macros)}"
+                path, body = (
+                    "/api/session/dp/teach",
+                    {"name": name, "program": dp_program(self.recipes, item)},
+                )
+                if await self.call("POST", path, body=body) is not None:
+                    self.macros.append(name)
+            elif roll < 0.95:
+                await self.dp_run("valid (macro)", [self.rng.choice(self.macros)])
+            else:
+                await self.ui_event("open_recipe_book")
+
+    async def dp_run(self, kind: str, program: list[str], *, invalid: bool = False) -> None:
+        r = await self.call(
+            "POST",
+            "/api/session/dp/run",
+            body={"program": program},
+            allowed=(422,) if invalid else (),
+        )
+        if r is None:
+            return
+        if r.status_code == 422:
+            self.m.dp_runs["does not parse (422, expected)"] += 1
+            return
+        ok = bool(r.json()["ok"])
+        self.m.dp_runs[f"{kind}: {'ok' if ok else 'failed'}"] += 1
+        if ok != kind.startswith("valid"):
+            self.m.error(
+                "POST /api/session/dp/run",
+                "unexpected outcome",
+                f"{kind} program {program} gave ok={ok}: {r.text[:200]}",
+            )
+
+    # -- search problems --------------------------------------------------------------------
+    def hint(self, item: str) -> str:
+        a, b = self.recipes[item]
+        return f"craft {item} with {a} and {b}"
+
+    async def search_loop(self) -> None:
+        easy = self.easy_items()
+        harder = [i for i in self.recipes if 6 <= min_actions(self.recipes, i) <= 9]
+        while self.time_left() > 0:
+            await self.think(*THINK)
+            if self.time_left() <= 0:
+                break
+            if self.rng.random() < 0.1:
+                await self.ui_event("open_recipe_book")
+            hard = bool(harder) and self.rng.random() < 0.3
+            item = self.rng.choice(harder if hard else easy)
+            cancel = self.rng.random() < CANCEL_SHARE
+            await self.search(
+                "hard" if hard else "easy", item, self.hint(item), cancel=cancel, delay=CANCEL_DELAY
+            )
+
+    async def probe_loop(self) -> None:
+        while self.time_left() > 0:
+            item = self.rng.choice(PROBE_GOALS)
+            await self.search("long", item, f"make {item}", cancel=True, delay=PROBE_CANCEL_DELAY)
+            await self.think(1.0, 3.0)
+
+    async def search(
+        self, kind: str, goal: str, hint: str, *, cancel: bool, delay: tuple[float, float]
+    ) -> None:
+        t0 = time.perf_counter()
+        r = await self.call(
+            "POST", "/api/session/jobs", body={"goal": goal, "hint": hint}, expect=(202,)
+        )
+        if r is None:
+            return
+        job_id = r.json()["id"]
+        path = f"/api/session/jobs/{job_id}"
+        who = "probe" if self.probe else "regular"
+        if cancel:
+            await asyncio.sleep(self.rng.uniform(*delay))
+            t1 = time.perf_counter()
+            c = await self.call("POST", "/api/session/jobs/{id}/cancel", f"{path}/cancel")
+            post = time.perf_counter() - t1
+            if c is None:
+                return
+            at_cancel = c.json()["status"]
+            job = c.json() if at_cancel in FINAL else await self.wait(path, CANCEL_POLL)
+            if job is None:
+                return
+            client = time.perf_counter() - t1
+            self.m.cancels.append(
+                CancelSample(who, job_id, self.session_id, at_cancel, job["status"], client, post)
+            )
+        else:
+            job = await self.wait(path, JOB_POLL)
+            if job is None:
+                return
+        self.m.jobs.append(
+            JobSample(who, kind, job["status"], time.perf_counter() - t0, job.get("elapsed"))
+        )
+        if job["status"] == "error":
+            self.m.error("GET /api/session/jobs/{id}", "job error", str(job.get("error")))
+
+    async def wait(self, path: str, interval: float) -> dict[str, Any] | None:
+        """Poll a job until it is final; None (and an error) if it is not within the cap."""
+        cap = min(time.monotonic() + JOB_WAIT_CAP, self.run.hard_deadline)
+        while time.monotonic() < cap:
+            r = await self.call("GET", "/api/session/jobs/{id}", path)
+            if r is not None and r.json()["status"] in FINAL:
+                return r.json()
+            await asyncio.sleep(interval)
+        self.m.error("GET /api/session/jobs/{id}", "not final", f"{path} not final in time")
+        return None
+
+
+# -- one run ----------------------------------------------------------------------------------

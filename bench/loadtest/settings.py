@@ -1,0 +1,40 @@
+"""The load test's settings: where the server and databases are, and the participants' pace."""
+
+from __future__ import annotations
+
+import uuid
+
+from common import (
+    REPO_DIR,
+)
+
+NATPROG = REPO_DIR / ".venv" / "bin" / "natprog"
+PG_ADMIN = "host=127.0.0.1 port=5432 user=root dbname=test"
+PG_URL = "postgresql+psycopg://root@127.0.0.1:5432/{name}"
+ADMIN_TOKEN = "load-test-" + uuid.uuid4().hex[:12]
+TARGET_P95 = 0.100
+TARGET_CANCEL_P99 = 0.100
+FINAL = frozenset({"solved", "failed", "timeout", "cancelled", "error"})
+
+# Think times and intervals, in seconds: what a person and the participant app would do.
+ARRIVAL_SPREAD = 5.0  # participants arrive uniformly over this much time at the start
+STATE_POLL = (0.8, 1.2)
+HEARTBEAT = 20.0  # as the participant app (frontend SessionApp.tsx, HEARTBEAT_MS)
+WORKSPACE_SAVE = (6.0, 10.0)
+THINK = (2.0, 6.0)
+JOB_POLL = 0.25
+CANCEL_POLL = 0.01
+CANCEL_SHARE = 0.2  # regular ds/np participants cancel this share of their searches
+CANCEL_DELAY = (0.0, 0.1)
+PROBE_CANCEL_DELAY = (0.05, 1.0)
+PROBE_GOALS = ("bread", "bed", "clock")
+JOB_WAIT_CAP = 60.0  # a job not final by then counts as an error
+DRAIN_CAP = 15.0  # after the time is up, at most this long for in-flight work and finishing
+# Longer than the server's own 30 s database timeouts (SQLite busy timeout, pool checkout),
+# so that a request stuck on them gets the server's answer rather than a client timeout.
+HTTP_TIMEOUT = 40.0
+POST_RUN_CAP = 10.0  # reading the events for the server-side cancel figures
+BURST_CAP = 33.0  # the arrival burst: longer than the server's 30 s database timeouts
+
+
+# -- the databases and the server -----------------------------------------------------------
