@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench demo clean frontend test-backend test-frontend test-e2e
+.PHONY: run test lint bench demo clean frontend test-backend test-frontend test-e2e client lint-frontend redis
 
 $(STAMP): backend/pyproject.toml
 	python3 -m venv $(VENV)
@@ -35,20 +35,36 @@ demo: $(STAMP)
 
 test: test-backend test-frontend test-e2e
 
-test-backend: $(STAMP)
+test-backend: $(STAMP) redis
 	$(VENV)/bin/ruff check backend bench
 	$(VENV)/bin/ruff format --check backend bench
 	cd backend && ../$(PY) -m pytest
 
-test-frontend: frontend/node_modules/.installed
-	cd frontend && npm run typecheck --silent && npm test --silent
+# The planner-queue tests use the Redis at 127.0.0.1:6379 (databases 1-4) and start
+# redis-servers of their own: install Debian's when missing, and start one if none answers.
+redis:
+	command -v redis-server >/dev/null || (apt-get update -qq && apt-get install -y -qq redis-server >/dev/null)
+	redis-cli -p 6379 ping >/dev/null 2>&1 || redis-server --port 6379 --save '' --daemonize yes
+
+test-frontend: $(STAMP) frontend/node_modules/.installed
+	cd frontend && bash scripts/check-client.sh
+	cd frontend && npm run typecheck --silent && npm run lint --silent && npm test --silent
+
+# The typed API client (frontend/src/client) from the server's OpenAPI schema, dumped from the
+# FastAPI app (no server needed). test-frontend and lint fail while it is stale.
+client: $(STAMP) frontend/node_modules/.installed
+	cd frontend && bash scripts/gen-client.sh
+
+lint-frontend: $(STAMP) frontend/node_modules/.installed
+	cd frontend && bash scripts/check-client.sh
+	cd frontend && npm run typecheck --silent && npm run lint --silent
 
 # End-to-end: the real server on SQLite, driven by Playwright in the system Chromium.
 test-e2e: $(STAMP) frontend
 	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium >/dev/null)
 	bash e2e/run.sh
 
-lint: $(STAMP)
+lint: $(STAMP) lint-frontend
 	$(VENV)/bin/ruff check backend bench
 	$(VENV)/bin/ruff format --check backend bench
 

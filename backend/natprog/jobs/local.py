@@ -6,8 +6,8 @@ has threads (and, later, database connections) that a fork would copy in a broke
 
 One monitor thread does all the bookkeeping: it hands queued jobs to idle workers (FIFO),
 reads results, notices dead workers and starts replacements, enforces deadlines, and calls
-`on_done`. Each worker has its own task queue, result pipe and cancel flag, all replaced with
-the worker, so a crashed worker cannot leave shared state (a held lock, half a message) behind.
+`on_done`. The worker processes themselves (starting, killing, replacing them) are
+`pool.py`'s; this module is about the jobs.
 
 What happens to a job, and the status reported:
 - the search finishes: its own verdict ("solved", "failed", "timeout", "cancelled"), `result`
@@ -32,33 +32,27 @@ import itertools
 import logging
 import os
 import pickle
-import signal
 import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from multiprocessing import get_context
-from multiprocessing.connection import Connection, wait
-from multiprocessing.process import BaseProcess
-from multiprocessing.queues import Queue
+from multiprocessing.connection import wait
 from types import TracebackType
 from typing import Any
 
 import psutil
 
-from natprog.jobs import worker as worker_module
+from natprog.jobs.pool import RESTART_MAX, PoolWorker, Slots, exit_reason
 from natprog.jobs.runner import JobOutcome, PlanRequest, process_name
-from natprog.jobs.worker import CancelFlag, is_seconds
+from natprog.jobs.worker import is_seconds
 
 GRACE = 5.0
 CANCEL_GRACE = 2.0
 # The monitor wakes at once for messages, submits and cancels; this bounds how late it
 # notices a deadline.
 POLL = 0.025
-# A worker that dies before it is ready (a broken install, no memory) is restarted after a
-# pause that doubles up to RESTART_MAX, rather than in a hot loop.
-RESTART_MIN, RESTART_MAX = 0.5, 10.0
 
 log = logging.getLogger(__name__)
 
@@ -81,34 +75,6 @@ class _Job:
     @property
     def job_id(self) -> str:
         return self.request.job_id
-
-
-@dataclass(eq=False)
-class _Worker:
-    slot: int
-    process: BaseProcess
-    tasks: Queue
-    results: Connection
-    cancelled: CancelFlag
-    spawned: float
-    ready_after: float | None = None  # seconds from spawn to its "ready" message
-    job: _Job | None = None
-    jobs_done: int = 0
-    dead: bool = False
-    pid: int = field(init=False)
-
-    def __post_init__(self) -> None:
-        assert self.process.pid is not None, "a worker is recorded once started"
-        self.pid = self.process.pid  # kept: the process object is closed once it is reaped
-
-
-def _exit_reason(code: int | None) -> str:
-    if code is not None and code < 0:
-        try:
-            return f"exit code {code}, {signal.Signals(-code).name}"
-        except ValueError:
-            pass
-    return f"exit code {code}"
 
 
 class LocalProcessRunner:
@@ -139,9 +105,7 @@ class LocalProcessRunner:
         self._state = "new"  # → running → closing → closed
         self._queued: OrderedDict[str, _Job] = OrderedDict()
         self._active: dict[str, _Job] = {}
-        self._workers: list[_Worker | None] = []
-        self._restart_at: dict[int, float] = {}
-        self._restart_delay: dict[int, float] = {}
+        self._slots = Slots(self._ctx)
         self._events: list[Event] = []
         self._seq = itertools.count()
         self._counts = {"submitted": 0, "completed": 0, "crashed": 0, "killed": 0, "restarts": 0}
@@ -159,15 +123,7 @@ class LocalProcessRunner:
             if self._state != "new":
                 raise RuntimeError(f"the runner cannot be started: it is {self._state}")
             self._on_done, self._on_start = on_done, on_start
-            try:
-                for slot in range(self._n):
-                    self._workers.append(self._spawn(slot))
-            except BaseException:
-                for w in self._workers:  # no half-started pool left behind
-                    if w is not None:
-                        self._discard(w)
-                self._workers, self._restart_at = [], {}
-                raise
+            self._slots.fill(self._n)
             self._state = "running"
         self._thread = threading.Thread(target=self._monitor, name="job-monitor", daemon=True)
         self._thread.start()
@@ -200,7 +156,7 @@ class LocalProcessRunner:
             if job.job_id in self._queued:
                 self._finish(job, "cancelled", None, None, None)
             else:
-                w = self._worker_of(job)
+                w = self._slots.holding(job)
                 if w is not None:
                     w.cancelled.set()
                     if job.cancel_at is None:
@@ -225,7 +181,7 @@ class LocalProcessRunner:
                     "started": bool(w.job and w.job.started),
                     "jobs_done": w.jobs_done,
                 }
-                for w in self._workers
+                for w in self._slots.workers
                 if w is not None
             ]
             out: dict[str, Any] = {
@@ -261,7 +217,7 @@ class LocalProcessRunner:
                 self._close_deadline = now + timeout
                 for job in list(self._queued.values()):
                     self._finish(job, "cancelled", None, "the job runner shut down", None)
-                for w in self._workers:
+                for w in self._slots.workers:
                     if w is not None and w.job is not None:
                         w.cancelled.set()
             self._wake()
@@ -282,46 +238,6 @@ class LocalProcessRunner:
     ) -> None:
         self.shutdown()
 
-    # -- workers ------------------------------------------------------------------------------
-    def _spawn(self, slot: int) -> _Worker:
-        tasks = self._ctx.Queue()
-        # A job a dead worker never read must not make the server's exit wait for the
-        # queue's feeder thread to deliver it.
-        tasks.cancel_join_thread()
-        results, child_end = self._ctx.Pipe(duplex=False)
-        flag = CancelFlag(self._ctx)
-        process = self._ctx.Process(
-            target=worker_module.main,
-            args=(tasks, child_end, flag),
-            name=f"planner-worker-{slot}",
-            daemon=True,  # never outlive the server, even if it forgets to shut down
-        )
-        process.start()
-        child_end.close()  # the worker holds the only write end: its death reads as EOF
-        return _Worker(slot, process, tasks, results, flag, time.monotonic())
-
-    def _discard(self, w: _Worker) -> None:
-        """Kill a worker (if it is not dead yet) and release everything that was its own."""
-        w.dead = True
-        if w.process.is_alive():
-            w.process.kill()
-        w.process.join(1.0)
-        if w.process.exitcode is not None:
-            w.process.close()  # its sentinel and pipes now, not whenever it is collected
-        w.tasks.close()
-        w.results.close()
-        self._workers[w.slot] = None
-        if w.ready_after is None:  # it never got going: whatever killed it may do so again
-            delay = min(self._restart_delay.get(w.slot, RESTART_MIN / 2) * 2, RESTART_MAX)
-            self._restart_delay[w.slot] = delay
-        else:
-            delay = 0.0
-            self._restart_delay.pop(w.slot, None)
-        self._restart_at[w.slot] = time.monotonic() + delay
-
-    def _worker_of(self, job: _Job) -> _Worker | None:
-        return next((w for w in self._workers if w is not None and w.job is job), None)
-
     # -- bookkeeping (under the lock) ----------------------------------------------------------
     def _finish(
         self,
@@ -329,7 +245,7 @@ class LocalProcessRunner:
         status: str,
         result: dict[str, Any] | None,
         error: str | None,
-        w: _Worker | None,
+        w: PoolWorker | None,
         seconds: float | None = None,
     ) -> None:
         """The one place a job ends, so that each is reported exactly once."""
@@ -344,7 +260,7 @@ class LocalProcessRunner:
         self._events.append(("done", JobOutcome(job.job_id, status, result, error, pid, seconds)))
         self._counts["completed"] += 1
 
-    def _handle(self, w: _Worker, message: tuple[str, Any]) -> None:
+    def _handle(self, w: PoolWorker, message: tuple[str, Any]) -> None:
         kind, body = message
         if kind == "ready":
             w.ready_after = time.monotonic() - w.spawned
@@ -358,10 +274,10 @@ class LocalProcessRunner:
         else:
             log.warning("unexpected message from worker %d: %r", w.pid, kind)
 
-    def _bury(self, w: _Worker) -> None:
+    def _bury(self, w: PoolWorker) -> None:
         """A worker died on its own: report its job, free its slot for a replacement."""
         w.process.join(1.0)
-        reason = _exit_reason(w.process.exitcode)
+        reason = exit_reason(w.process.exitcode)
         self._counts["crashed"] += 1
         if w.job is not None:
             self._finish(
@@ -369,10 +285,10 @@ class LocalProcessRunner:
             )
         else:
             log.warning("idle planner worker %d died (%s); starting another", w.pid, reason)
-        self._discard(w)
+        self._slots.discard(w)
 
     def _kill_overdue(self, now: float) -> None:
-        for w in self._workers:
+        for w in self._slots.workers:
             if w is None or w.job is None or w.job.dispatched is None:
                 continue
             job = w.job
@@ -388,10 +304,10 @@ class LocalProcessRunner:
             else:
                 continue
             self._counts["killed"] += 1
-            self._discard(w)
+            self._slots.discard(w)
 
     def _dispatch(self, now: float) -> None:
-        for w in self._workers:
+        for w in self._slots.workers:
             if not self._queued:
                 return
             if w is None or w.job is not None:
@@ -419,20 +335,20 @@ class LocalProcessRunner:
         with self._lock:
             self._state = "closed"
             for job in list(self._active.values()):
-                self._finish(job, "error", None, error, self._worker_of(job))
-            for w in self._workers:
+                self._finish(job, "error", None, error, self._slots.holding(job))
+            for w in self._slots.workers:
                 if w is not None:
-                    self._discard(w)
+                    self._slots.discard(w)
             events, self._events = self._events, []
         self._deliver(events)
 
     def _step(self) -> bool:
         """One round of the monitor; True once the runner is closed."""
-        live = [w for w in self._workers if w is not None]
+        live = self._slots.live()
         ready = set(wait([self._wake_r, *(w.results for w in live)], timeout=self._poll))
         self._drain_wake()
-        inbox: list[tuple[_Worker, tuple[str, Any]]] = []
-        broken: list[_Worker] = []
+        inbox: list[tuple[PoolWorker, tuple[str, Any]]] = []
+        broken: list[PoolWorker] = []
         for w in live:
             try:
                 while w.results in ready and w.results.poll():
@@ -451,13 +367,11 @@ class LocalProcessRunner:
             self._kill_overdue(now)
             closing = self._state == "closing"
             if not closing:
-                respawn = [s for s, at in self._restart_at.items() if now >= at]
-                for s in respawn:
-                    del self._restart_at[s]
+                respawn = self._slots.due(now)
                 self._dispatch(now)
             finished = closing and (
                 now >= self._close_deadline
-                or all(w is None or w.job is None for w in self._workers)
+                or all(w is None or w.job is None for w in self._slots.workers)
             )
             if finished:
                 self._abandon_running()
@@ -471,27 +385,27 @@ class LocalProcessRunner:
 
     def _respawn(self, slot: int) -> None:
         try:
-            w = self._spawn(slot)
+            w = self._slots.spawn(slot)
         except Exception:
             log.exception("could not start a planner worker")
             with self._lock:
-                self._restart_at[slot] = time.monotonic() + RESTART_MAX
+                self._slots.restart_at[slot] = time.monotonic() + RESTART_MAX
             return
         with self._lock:  # even if closing began meanwhile: _stop_workers will stop it
-            self._workers[slot] = w
+            self._slots.workers[slot] = w
             self._counts["restarts"] += 1
 
     def _abandon_running(self) -> None:
-        for w in self._workers:
+        for w in self._slots.workers:
             if w is not None and w.job is not None:
                 error = "the job runner shut down; its worker was killed"
                 self._finish(w.job, "cancelled", None, error, w)
-                self._discard(w)
+                self._slots.discard(w)
 
     def _stop_workers(self) -> None:
         """Ask every worker to exit, wait until the close deadline, then terminate."""
         with self._lock:
-            workers = [w for w in self._workers if w is not None]
+            workers = self._slots.live()
         for w in workers:
             w.tasks.put(None)
         for w in workers:
@@ -501,8 +415,8 @@ class LocalProcessRunner:
                 w.process.join(1.0)
         with self._lock:
             for w in workers:
-                self._discard(w)
-            self._restart_at.clear()
+                self._slots.discard(w)
+            self._slots.restart_at.clear()
             self._state = "closed"
             events, self._events = self._events, []
         self._deliver(events)
