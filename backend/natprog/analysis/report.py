@@ -7,6 +7,7 @@ from pathlib import Path
 import pandas as pd
 
 from natprog.analysis.bootstrap import summarise
+from natprog.analysis.paired import paired_comparisons
 from natprog.analysis.plots import results_figure
 from natprog.analysis.regression import effort_effects, generation_trends
 
@@ -57,11 +58,16 @@ def analyse(sessions: pd.DataFrame, out: Path) -> dict[str, Path]:
         "by_generation": out / "items_by_generation.csv",
         "trends": out / "generation_trends.csv",
         "effort": out / "effort_effects.csv",
+        "paired": out / "paired_comparisons.csv",
         "figure": out / "results.png",
     }
     summarise(data, ["condition"]).to_csv(written["by_condition"], index=False)
     summarise(data, ["condition", "generation"]).to_csv(written["by_generation"], index=False)
     generation_trends(data).to_csv(written["trends"], index=False)
     effort_effects(data).to_csv(written["effort"], index=False)
+    if "seed" in data or "batch" in data:
+        paired_comparisons(data).to_csv(written["paired"], index=False)
+    else:
+        del written["paired"]
     results_figure(data, written["figure"])
     return written

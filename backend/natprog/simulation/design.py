@@ -18,6 +18,7 @@ SYSTEMS = ("ds", "np")
 SESSION_COLUMNS = (
     "r", "batch", "generation", "system", "proposer", "items_built", "submissions",
     "library_size", "solver_calls", "solver_seconds", "seed", "library_size_end",
+    "library_entries",
 )  # fmt: skip
 
 # hint -> {hint -> cosine similarity}: every hint a simulated user can say, precomputed once.
@@ -75,6 +76,7 @@ def run_chain(
             "solver_seconds": round(result.solver_seconds, 6),
             "seed": seed,
             "library_size_end": result.library_size_end,
+            "library_entries": result.library_entries,
         }
         rows.append(row)
         if on_session is not None:

@@ -15,7 +15,7 @@ from typing import Literal
 
 from natprog.craftlite import RAW, Context, hint_for, run
 from natprog.planning.search import MAX_LEN, solve
-from natprog.systems import DSLibrary, NPLibrary
+from natprog.systems import DSLibrary, NPLibrary, unique_size
 
 Mode = Literal["deterministic", "wallclock"]
 Similarity = Callable[[str, list[str]], Mapping[str, float]]
@@ -45,8 +45,11 @@ class SessionResult:
     submissions: int = 0
     solver_calls: int = 0
     solver_seconds: float = 0.0
-    library_size: int = 0  # at the start of the session: what the user inherited
+    # At the start of the session, what the user inherited, as the paper counts it: unique
+    # successful interactions; `library_entries` counts the multiset, repeats included.
+    library_size: int = 0
     library_size_end: int = 0
+    library_entries: int = 0
     built: list[str] = field(default_factory=list)
     requests: list[tuple[str, str]] = field(default_factory=list)  # (item, status)
 
@@ -65,7 +68,7 @@ class SimulatedSession:
         self.similarity = similarity
         self.state = ctx.start
         self.clock = 0.0
-        self.result = SessionResult(library_size=len(library))
+        self.result = SessionResult(library_size=unique_size(library), library_entries=len(library))
 
     @property
     def time_left(self) -> float:
@@ -133,5 +136,5 @@ class SimulatedSession:
                 break
             self.obtain(goal)
         self.result.items_built = len(self.result.built)
-        self.result.library_size_end = len(self.library)
+        self.result.library_size_end = unique_size(self.library)
         return self.result

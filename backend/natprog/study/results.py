@@ -11,13 +11,30 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from natprog.analysis import effort_effects, generation_trends, summarise
-from natprog.db.models import StudySession
-from natprog.study.states import SessionStatus
+from natprog.db.models import LibraryEntry, StudySession
+from natprog.study.states import LibraryStatus, SessionStatus
+from natprog.systems import entry_key
 
 # Below these a regression is not shown: with fewer completed sessions (or generations)
 # in a condition a slope or an effect and its p-value say nothing.
 MIN_SESSIONS = 4
 MIN_GENERATIONS = 2
+
+
+def unique_library_sizes(db: Session, sessions: list[StudySession]) -> dict[int, int]:
+    """session id -> the paper's library size when it began: unique successful interactions
+    committed to its chain by earlier generations (`library_entries` counts repeats)."""
+    chains = {s.chain_id for s in sessions}
+    keys: dict[int, list[tuple[int, str]]] = {c: [] for c in chains}
+    if chains:
+        for chain_id, generation, entry in db.execute(
+            select(LibraryEntry.chain_id, LibraryEntry.generation, LibraryEntry.entry).where(
+                LibraryEntry.chain_id.in_(chains),
+                LibraryEntry.status == LibraryStatus.COMMITTED,
+            )
+        ):
+            keys[chain_id].append((generation, entry_key(entry)))
+    return {s.id: len({k for g, k in keys[s.chain_id] if g < s.generation}) for s in sessions}
 
 
 def sessions_table(db: Session, experiment_id: str, include_pilot: bool = False) -> pd.DataFrame:
@@ -29,6 +46,7 @@ def sessions_table(db: Session, experiment_id: str, include_pilot: bool = False)
     if not include_pilot:
         query = query.where(StudySession.pilot.is_(False))
     rows = db.scalars(query.order_by(StudySession.id)).all()
+    unique = unique_library_sizes(db, rows)
     return pd.DataFrame(
         [
             {
@@ -38,7 +56,9 @@ def sessions_table(db: Session, experiment_id: str, include_pilot: bool = False)
                 "generation": s.generation,
                 "items_built": len(s.built),
                 "submissions": s.submissions,
-                "library_size": s.library_size_start,
+                "library_size": unique[s.id],
+                "library_entries": s.library_size_start,
+                "seed": s.seed,
             }
             for s in rows
         ],
@@ -50,6 +70,8 @@ def sessions_table(db: Session, experiment_id: str, include_pilot: bool = False)
             "items_built",
             "submissions",
             "library_size",
+            "library_entries",
+            "seed",
         ],
     )
 

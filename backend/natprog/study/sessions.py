@@ -20,7 +20,7 @@ from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict, Invalid, Unauthorized
 from natprog.study.prolific import completion_url
 from natprog.study.states import ACTIVE_JOB, LibraryStatus, Phase, SessionStatus, SlotStatus
-from natprog.systems import DPError, DPLibrary, Library
+from natprog.systems import DPError, DPLibrary, Library, unique_size
 
 PHASES = tuple(Phase)
 MAX_PROGRAM_STEPS = 200
@@ -42,6 +42,10 @@ UI_EVENTS = frozenset(
         "page_hidden",
         "window_resize",
         "practice_run",
+        # Run or Teach pressed but refused in the browser before any request (no program,
+        # an incomplete one): payload `mode`, `reasons` (and `name` for Teach).
+        "run_refused",
+        "teach_refused",
     }
 )
 
@@ -194,6 +198,7 @@ def view(db: Session, session: StudySession) -> dict[str, Any]:
         "task_ends_at": None if session.task_ends_at is None else session.task_ends_at.isoformat(),
         "recipe_book": ctx.book.recipes(),
         "library": library_view(library, rows, session),
+        "library_size": unique_size(library),
         "job": None if job is None else {"id": job.id, "status": job.status, "goal": job.goal},
         "submissions": session.submissions,
         "questions": [q.model_dump() for q in config.questions],
@@ -278,7 +283,18 @@ def phase_view(session: StudySession, config: ExperimentConfig) -> dict[str, Any
             0, config.comprehension_attempts - session.comprehension_attempts
         ),
         "pilot": session.pilot,
+        "time_up": time_ran_out(session),
     }
+
+
+def time_ran_out(session: StudySession) -> bool:
+    """The task ended because its time ran out (not by "I'm done"): the app says so before
+    the questionnaire."""
+    if session.phase != "questionnaire" or session.task_ends_at is None:
+        return False
+    # 2 s of slack: the app's own clock may end the task a moment before the server's.
+    ended = session.phase_started_at
+    return ended is not None and ended >= session.task_ends_at - timedelta(seconds=2)
 
 
 NEXT = {
@@ -520,6 +536,15 @@ def dp_teach(db: Session, session: StudySession, name: str, program: list[str]) 
         db.commit()
         raise Invalid(str(err)) from None
     [row] = library_store.stage(db, session, library, [len(library) - 1])
+    db.flush()  # the entry's id, for the event
+    # A successful Teach is an event of its own (as a refused one is), not only library_add.
+    events.log(
+        db,
+        session.experiment_id,
+        "dp_teach",
+        {"name": macro.name, "program": steps, "ok": True, "entry_id": row.id},
+        session,
+    )
     events.log(db, session.experiment_id, "library_add", {"entries": [row.entry]}, session)
     db.commit()
     return {"name": macro.name, "steps": list(macro.steps), "id": row.id}

@@ -5,10 +5,12 @@ from natprog.systems.ds import DSLibrary, Program
 from natprog.systems.library import (
     Library,
     LibraryError,
+    entry_key,
     library_from_json,
     load_library,
     new_library,
     save_library,
+    unique_size,
 )
 from natprog.systems.np import Decomposition, NPLibrary, problem
 from natprog.systems.steps import Call, PlanNode, SubProblem, check_hint
@@ -28,9 +30,11 @@ __all__ = [
     "RunResult",
     "SubProblem",
     "check_hint",
+    "entry_key",
     "library_from_json",
     "load_library",
     "new_library",
     "problem",
     "save_library",
+    "unique_size",
 ]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,27 @@ def library_from_json(data: Any, system: str | None = None) -> Library:
         return SYSTEMS[data["system"]].from_json(data)
     except (KeyError, TypeError, ValueError) as err:
         raise LibraryError(f"invalid {data['system']} library: {err}") from None
+
+
+def entry_key(entry: dict[str, Any]) -> str:
+    """What makes two library entries (in their JSON form) the same interaction: everything
+    but their position and their metadata (who taught it, when)."""
+    return json.dumps({k: v for k, v in entry.items() if k not in ("id", "meta")}, sort_keys=True)
+
+
+def unique_size(library: Library | Iterable[dict[str, Any]]) -> int:
+    """The paper's library size: unique successful interactions (Collective effort, §5).
+
+    The library itself stays a multiset, since NP's inner proposer scores a decomposition by
+    how often it was learnt; `len(library)` counts those repeats, this does not. Takes a
+    library or its entries in JSON form (as the study's database keeps them).
+    """
+    if isinstance(library, Library):
+        data = library.to_json()
+        entries = data.get("entries", data.get("macros", []))
+    else:
+        entries = library
+    return len({entry_key(e) for e in entries})
 
 
 def load_library(path: Path, system: str, missing_ok: bool = False) -> Library:

@@ -108,3 +108,69 @@ def test_analyse_writes_every_table_and_the_figure(tmp_path) -> None:
     for path in written.values():
         assert path.exists() and path.stat().st_size > 0
     assert pd.read_csv(written["by_condition"])["condition"].tolist() == ["ds", "np"]
+
+
+def _matched(n_batches: int = 6, generations: int = 12, effect: float = 1.0) -> pd.DataFrame:
+    """Seed-matched chains: both conditions of a batch share a seed per generation, and a
+    chain's sessions share the chain's offset (they are not independent)."""
+    rng = np.random.default_rng(3)
+    rows = []
+    for b in range(n_batches):
+        chain_offset = {c: rng.normal(0, 1.5) for c in ("ds", "np")}
+        for g in range(1, generations + 1):
+            seed = 1000 * b + g
+            context_difficulty = rng.normal(0, 1)
+            for c in ("ds", "np"):
+                rows.append(
+                    {"condition": c, "chain": f"{c}{b}", "batch": b, "seed": seed,
+                     "generation": g, "submissions": 5, "library_size": g,
+                     "items_built": 3 + (effect if c == "np" else 0) + chain_offset[c]
+                     + context_difficulty + rng.normal(0, 0.3)}
+                )  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_paired_t_test_over_seed_matched_sessions_matches_scipy() -> None:
+    from scipy import stats
+
+    from natprog.analysis import paired_comparisons
+
+    data = _matched()
+    table = paired_comparisons(data).set_index("method")
+    a = data[data.condition == "ds"].sort_values("seed")["items_built"].to_numpy()
+    b = data[data.condition == "np"].sort_values("seed")["items_built"].to_numpy()
+    ref = stats.ttest_rel(a, b)
+    paper = table.loc["paired t-test, sessions (paper)"]
+    assert paper["n"] == 72 and paper["df"] == 71  # the paper's t(71): 6 batches × 12
+    assert paper["t"] == pytest.approx(ref.statistic)
+    assert paper["p"] == pytest.approx(ref.pvalue)
+    # Clustered: one mean per pair of chains, so 5 degrees of freedom and a wider interval.
+    chains = table.loc["paired t-test, chain-pair means"]
+    assert chains["n_chain_pairs"] == 6 and chains["df"] == 5
+    assert chains["ci_high"] - chains["ci_low"] > paper["ci_high"] - paper["ci_low"]
+
+
+def test_chain_bootstrap_is_wider_than_the_session_bootstrap_when_chains_differ() -> None:
+    s = summarise(_matched(), ["condition"]).set_index("condition")
+    for c in ("ds", "np"):
+        row = s.loc[c]
+        assert row["n_chains"] == 6
+        assert row["chain_ci_high"] - row["chain_ci_low"] > 1.5 * (row["ci_high"] - row["ci_low"])
+
+
+def test_cluster_bootstrap_of_singleton_clusters_is_the_session_bootstrap_width() -> None:
+    from natprog.analysis import cluster_bootstrap_ci
+
+    x = np.random.default_rng(1).normal(5.0, 2.0, 400)
+    _, low, high = cluster_bootstrap_ci(x, np.arange(400))
+    _, blow, bhigh = bootstrap_ci(x)
+    assert (high - low) == pytest.approx(bhigh - blow, rel=0.15)
+
+
+def test_unmatched_sessions_cannot_be_paired() -> None:
+    from natprog.analysis import paired_comparisons
+
+    data = _matched(n_batches=1, generations=2)
+    dup = pd.concat([data, data[data.condition == "np"]])
+    with pytest.raises(ValueError, match="cannot be paired"):
+        paired_comparisons(dup)

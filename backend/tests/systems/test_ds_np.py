@@ -150,3 +150,17 @@ def test_plan_tree_json_round_trip() -> None:
     tree = PlanNode("wood_stick", "s", [_plank_tree(), A("craft")], entry=4)
     assert PlanNode.from_json(tree.to_json()).to_json() == tree.to_json()
     assert tree.actions() == [*_plank_tree().actions(), A("craft")]
+
+
+def test_library_size_counts_unique_successful_interactions_the_library_keeps_repeats() -> None:
+    from natprog.craftlite import parse_action
+    from natprog.systems import Decomposition, NPLibrary, unique_size
+
+    lib = NPLibrary()
+    plank = tuple(parse_action(a) for a in ("input wood", "input wood", "craft"))
+    for _ in range(3):  # learnt three times: the inner proposer's frequency is 3
+        lib.add(Decomposition("wood_plank", "make a plank", plank, {"session": 1}))
+    lib.add(Decomposition("wood_plank", "plank please", plank))
+    assert len(lib) == 4 and lib.candidates("wood_plank")[0].count == 4
+    assert unique_size(lib) == 2
+    assert unique_size(lib.to_json()["entries"]) == 2

@@ -124,6 +124,10 @@ class SessionView(BaseModel):
     task_ends_at: datetime | None
     recipe_book: dict[str, list[str]] = Field(description="`{item: [in1, in2]}`.")
     library: list[LibraryItem]
+    library_size: int = Field(
+        description="Unique successful interactions in the library (the paper's library "
+        "size; `library` lists every entry, repeats included)."
+    )
     job: ActiveJobRef | None
     submissions: int
     questions: list[Question]
@@ -152,6 +156,7 @@ class SessionView(BaseModel):
     comprehension_passed: bool = True
     comprehension_attempts_left: int = 0
     pilot: bool = False
+    time_up: bool = Field(default=False, description="The task ended because its time ran out.")
 
 
 class DPFailure(BaseModel):
