@@ -27,10 +27,23 @@ describe('admin API client', () => {
     expect((err as ApiError).detail).toBe("no experiment 'zz'");
   });
 
-  it('sends the token as a bearer header', async () => {
-    const fetch = vi.fn(async () => new Response('[]', { status: 200 }));
+  it('sends the token as a bearer header, to the path the schema names', async () => {
+    const fetch = vi.fn(async (_req: Request) => new Response('[]', { status: 200, headers: { 'Content-Type': 'application/json' } }));
     vi.stubGlobal('fetch', fetch);
-    await adminApi('sesame').listExperiments();
-    expect(fetch).toHaveBeenCalledWith('/api/admin/experiments', expect.objectContaining({ headers: expect.objectContaining({ Authorization: 'Bearer sesame' }) }));
+    expect(await adminApi('sesame').listExperiments()).toEqual([]);
+    const req = fetch.mock.calls[0][0];
+    expect(new URL(req.url).pathname).toBe('/api/admin/experiments');
+    expect(req.headers.get('Authorization')).toBe('Bearer sesame');
+  });
+
+  it("turns an error answer into an ApiError with the server's detail, and no answer into status 0", async () => {
+    vi.stubGlobal('fetch', vi.fn(async () => new Response(JSON.stringify({ detail: 'wrong admin token' }), { status: 401, headers: { 'Content-Type': 'application/json' } })));
+    const err = await adminApi('x').grid('e1').catch((e: unknown) => e);
+    expect(err).toBeInstanceOf(ApiError);
+    expect((err as ApiError).status).toBe(401);
+    expect((err as ApiError).detail).toBe('wrong admin token');
+    vi.stubGlobal('fetch', vi.fn(async () => Promise.reject(new TypeError('Failed to fetch'))));
+    const down = await adminApi('x').grid('e1').catch((e: unknown) => e);
+    expect((down as ApiError).status).toBe(0);
   });
 });

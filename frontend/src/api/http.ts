@@ -1,4 +1,5 @@
-// A small fetch wrapper: JSON in and out, the backend's `{"detail": "..."}` errors as ApiError.
+// The API's errors: the backend's `{"detail": "..."}` answers as ApiError (src/client/index.ts
+// raises them for every call).
 
 /** An HTTP error from the API (status 0: the server could not be reached). */
 export class ApiError extends Error {
@@ -19,54 +20,15 @@ export class ApiError extends Error {
   }
 }
 
-export interface RequestOptions {
-  body?: unknown;
-  token?: string | null;
-  /** Extra headers (e.g. X-Admin-Token). */
-  headers?: Record<string, string>;
-  signal?: AbortSignal;
-  /** Send even while the page unloads (small event payloads). */
-  keepalive?: boolean;
-}
+/** What a participant reads when the server cannot be reached. */
+export const NETWORK_MESSAGE = 'Cannot reach the study server. Check your internet connection; we will keep trying.';
 
-function detailOf(status: number, body: unknown, fallback: string): string {
+/** The message of an error answer: FastAPI's `detail` (a string, or a list of validation errors). */
+export function detailOf(status: number, body: unknown, fallback: string): string {
   if (body && typeof body === 'object' && 'detail' in body) {
     const d = (body as { detail: unknown }).detail;
     if (typeof d === 'string') return d;
     if (Array.isArray(d)) return d.map((x) => (x && typeof x === 'object' && 'msg' in x ? String(x.msg) : String(x))).join('; ');
   }
   return fallback || `request failed (HTTP ${status})`;
-}
-
-export async function request<T>(method: string, path: string, options: RequestOptions = {}): Promise<T> {
-  const headers: Record<string, string> = { Accept: 'application/json', ...options.headers };
-  if (options.body !== undefined) headers['Content-Type'] = 'application/json';
-  if (options.token) headers.Authorization = `Bearer ${options.token}`;
-  let response: Response;
-  try {
-    response = await fetch(path, {
-      method,
-      headers,
-      body: options.body === undefined ? undefined : JSON.stringify(options.body),
-      signal: options.signal,
-      keepalive: options.keepalive,
-      credentials: 'same-origin',
-    });
-  } catch (err) {
-    if (err instanceof DOMException && err.name === 'AbortError') throw err;
-    throw new ApiError(0, 'Cannot reach the study server. Check your internet connection; we will keep trying.');
-  }
-  const text = await response.text();
-  let body: unknown = undefined;
-  if (text) {
-    try {
-      body = JSON.parse(text);
-    } catch {
-      body = text;
-    }
-  }
-  if (!response.ok) {
-    throw new ApiError(response.status, detailOf(response.status, body, response.statusText), body);
-  }
-  return body as T;
 }

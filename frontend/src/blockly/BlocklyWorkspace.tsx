@@ -2,7 +2,7 @@
 // saved workspace, and reports edits (not UI events, not its own loading) to the parent.
 import { forwardRef, useEffect, useImperativeHandle, useRef } from 'react';
 import * as Blockly from 'blockly/core';
-import type { Mode } from '../api/types';
+import type { Mode } from '../client';
 import { setMacroNames } from './macroOptions';
 import { registerBlocks } from './register';
 import { startingWorkspace, toolboxFor } from './toolboxes';

@@ -1,7 +1,7 @@
 // The toolboxes of the three modes (flyouts: always open, nothing to discover) and what a new
 // participant finds in the workspace.
 import type * as Blockly from 'blockly/core';
-import type { Mode } from '../api/types';
+import type { Mode } from '../client';
 import { BLOCK, NONE } from './program';
 
 type ToolboxItem = Record<string, unknown>;

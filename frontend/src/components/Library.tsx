@@ -3,7 +3,7 @@ import { Modal } from './Modal';
 import { ItemIcon } from './ItemIcon';
 import { ActionChip } from './Steps';
 import { itemLabel } from '../craft/items';
-import type { DPMacro, DSProgram, LibraryEntry, Mode, NPDecomposition } from '../api/types';
+import type { DPMacro, DSProgram, LibraryEntry, Mode, NPDecomposition } from '../client';
 
 export function isMacro(e: LibraryEntry): e is DPMacro {
   return 'name' in e;

@@ -1,7 +1,7 @@
 import { ItemIcon } from './ItemIcon';
 import { ActionChip } from './Steps';
 import { itemLabel } from '../craft/items';
-import type { PlanNode } from '../api/types';
+import type { PlanNode } from '../client';
 
 function countActions(node: PlanNode): number {
   return node.steps.reduce((n, s) => n + (typeof s === 'string' ? 1 : countActions(s)), 0);

@@ -1,6 +1,6 @@
 import { ItemIcon } from './ItemIcon';
 import { RAW_ITEMS, itemLabel, itemOrder } from '../craft/items';
-import type { Goal } from '../api/types';
+import type { Goal } from '../client';
 
 interface GoalsProps {
   goals: Goal[];

@@ -2,7 +2,7 @@ import { describe, expect, it, vi } from 'vitest';
 import { fireEvent, render, screen } from '@testing-library/react';
 import { LibraryModal, filterLibrary } from './Library';
 import { RecipeBookModal, recipeMatches } from './RecipeBook';
-import type { DPMacro, NPDecomposition } from '../api/types';
+import type { DPMacro, NPDecomposition } from '../client';
 
 const macros: DPMacro[] = [
   { id: 1, position: 0, generation: 1, mine: false, name: 'make_plank', steps: ['input wood', 'input grass', 'craft'] },

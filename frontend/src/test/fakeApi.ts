@@ -1,16 +1,25 @@
 // A fetch stand-in for component tests: routes "METHOD /path" to handlers.
 import { vi } from 'vitest';
-import type { SessionView } from '../api/types';
+import { SessionViewDefaults } from '../client/defaults';
+import type { SessionView } from '../client';
 
 export type Handler = (body: unknown, init: RequestInit) => { status?: number; json: unknown } | Promise<{ status?: number; json: unknown }>;
 
 export function fakeFetch(routes: Record<string, Handler>) {
   const calls: { key: string; body: unknown; headers: Record<string, string> }[] = [];
-  const fn = vi.fn(async (input: RequestInfo | URL, init: RequestInit = {}) => {
-    const path = String(input).replace(/^https?:\/\/[^/]+/, '').split('?')[0];
-    const key = `${init.method ?? 'GET'} ${path}`;
-    const body = init.body ? JSON.parse(String(init.body)) : undefined;
-    calls.push({ key, body, headers: (init.headers ?? {}) as Record<string, string> });
+  const fn = vi.fn(async (input: RequestInfo | URL, given: RequestInit = {}) => {
+    // The generated client sends a Request; plain fetch(url, init) calls still work.
+    const req = input instanceof Request ? input : new Request(new URL(String(input), 'http://localhost'), given);
+    const path = new URL(req.url).pathname;
+    const key = `${req.method} ${path}`;
+    const text = await req.text();
+    const body = text ? JSON.parse(text) : undefined;
+    const headers: Record<string, string> = {};
+    req.headers.forEach((v, k) => {
+      headers[k === 'authorization' ? 'Authorization' : k] = v;
+    });
+    const init: RequestInit = { method: req.method, headers, body: text || undefined, keepalive: req.keepalive };
+    calls.push({ key, body, headers });
     const handler = routes[key];
     if (!handler) return new Response(JSON.stringify({ detail: `no route ${key}` }), { status: 404 });
     const r = await handler(body, init);
@@ -22,6 +31,7 @@ export function fakeFetch(routes: Record<string, Handler>) {
 
 export function sessionView(over: Partial<SessionView> = {}): SessionView {
   return {
+    ...SessionViewDefaults,
     session_id: 1,
     status: 'active',
     phase: 'consent',
@@ -39,6 +49,7 @@ export function sessionView(over: Partial<SessionView> = {}): SessionView {
     task_ends_at: null,
     recipe_book: { wood_plank: ['wood', 'wood'], bed: ['wood_plank', 'cloth'], clock: ['gear', 'wire'], wood_stick: ['wood_plank', 'wood'] },
     library: [],
+    library_size: 0,
     job: null,
     submissions: 0,
     questions: [
@@ -46,6 +57,7 @@ export function sessionView(over: Partial<SessionView> = {}): SessionView {
       { id: 'comments', text: 'Anything else?', kind: 'text' },
     ],
     bonus_per_goal: 0.4,
+    solver_timeout: 30,
     workspace: null,
     workspace_rev: 0,
     ...over,

@@ -1,5 +1,5 @@
 // Who is taking part right now (the grid's `active` list).
-import type { ActiveParticipant } from '../../api/admin';
+import type { ActiveParticipant } from '../../client';
 import { CONDITION_LABELS } from './ResultsPlots';
 
 export function formatSeconds(seconds: number | null | undefined): string {

@@ -1,6 +1,6 @@
 // The live chain grid: one row per chain (batch + condition), one column per generation, each
 // cell a slot coloured by its state. A click selects the slot (for its actions and its session).
-import type { ActiveParticipant, GridChain, GridSlot, SlotStatus } from '../../api/admin';
+import type { ActiveParticipant, GridChain, GridSlot, SlotStatus } from '../../client';
 import { CONDITION_COLOURS, CONDITION_LABELS } from './ResultsPlots';
 
 export const SLOT_STATES: { status: SlotStatus; label: string; help: string }[] = [

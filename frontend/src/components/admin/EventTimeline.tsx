@@ -1,6 +1,7 @@
 // One session's event timeline (GET /api/admin/sessions/{id}/events), in a dialog.
 import { useMemo, useState } from 'react';
-import type { AdminApi, SessionEvent, SessionEvents } from '../../api/admin';
+import type { AdminApi } from '../../api/admin';
+import type { SessionEvent, SessionEvents } from '../../client';
 import { Modal } from '../Modal';
 import { Spinner } from '../MessagePage';
 import { useQuery } from '@tanstack/react-query';

@@ -1,7 +1,8 @@
 // "New experiment": every ExperimentConfig setting (backend/natprog/study/config.py). The server
 // validates; its 422 `detail` is shown next to the form, field by field when it names one.
 import { useState, type FormEvent, type ReactNode } from 'react';
-import { CONDITIONS, CONFIG_DEFAULTS, type Condition, type ExperimentConfig, type ExperimentSummary } from '../../api/admin';
+import { CONDITIONS, type Condition, type ExperimentConfig, type ExperimentSummary } from '../../client';
+import { ExperimentConfigDefaults } from '../../client/defaults';
 import { ApiError } from '../../api/http';
 import { CONDITION_LABELS } from './ResultsPlots';
 
@@ -25,11 +26,13 @@ export interface FormState {
   numbers: Record<NumberField, string>;
 }
 
+/** The form starts from the defaults the server's schema declares (all conditions when it names none). */
 export function initialForm(): FormState {
-  const d = CONFIG_DEFAULTS;
+  const d = ExperimentConfigDefaults;
+  const conditions: readonly Condition[] = 'conditions' in d ? (d.conditions as readonly Condition[]) : CONDITIONS;
   return {
     name: d.name,
-    conditions: [...d.conditions],
+    conditions: [...conditions],
     proposer: d.proposer,
     completion_code: '',
     no_place_code: '',

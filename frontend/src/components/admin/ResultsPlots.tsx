@@ -4,7 +4,7 @@
 // Means with 95 % CIs (A, B: the server's bootstrap; C, D: a least-squares fit with its 95 % band),
 // one faint dot per session (with a small, stable jitter) and faint per-chain regression lines.
 import { useId, type ReactNode } from 'react';
-import type { Condition, GenerationRow, ResultSession, Results, SummaryRow } from '../../api/admin';
+import type { Condition, GenerationRow, ResultSession, Results, SummaryRow } from '../../client';
 import { groupBy, integerTicks, jitter, linearFit, linearScale, niceTicks, type Scale } from './stats';
 
 export const CONDITION_COLOURS: Record<Condition, string> = { dp: '#7f7f7f', ds: '#1f77b4', np: '#d62728' };
@@ -187,6 +187,14 @@ export function conditionsOf(results: Results, configured: Condition[]): Conditi
   return [...order.filter((c) => seen.has(c)), ...([...seen].filter((c) => !order.includes(c as Condition)) as Condition[])];
 }
 
+/** A row with a mean and a 95% CI (the server sends nulls where there are too few sessions). */
+type Estimated<R> = R & { mean: number; ci_low: number; ci_high: number };
+
+/** The rows that can be drawn: the others have no estimate yet. */
+export function estimated<R extends { mean: number | null; ci_low: number | null; ci_high: number | null }>(rows: R[]): Estimated<R>[] {
+  return rows.filter((r): r is Estimated<R> => r.mean !== null && r.ci_low !== null && r.ci_high !== null);
+}
+
 export function ResultsPlots({ results, conditions, generations, maxItems }: ResultsPlotsProps) {
   const conds = conditionsOf(results, conditions);
   const byCond = groupBy(results.sessions, (s) => s.condition);
@@ -196,11 +204,11 @@ export function ResultsPlots({ results, conditions, generations, maxItems }: Res
 
   // A
   const band = bandScale(conds.length);
-  const summary = new Map<string, SummaryRow>(results.by_condition.map((r) => [r.condition, r]));
+  const summary = new Map<string, Estimated<SummaryRow>>(estimated(results.by_condition).map((r) => [r.condition, r]));
   // B
   const gx = generationScale(maxGen);
   const offset = (i: number) => (conds.length > 1 ? (i - (conds.length - 1) / 2) * 0.14 : 0);
-  const byGen = groupBy(results.by_generation, (r) => r.condition);
+  const byGen = groupBy(estimated(results.by_generation), (r) => r.condition);
   // C, D
   const logSub = (s: ResultSession) => Math.log(Math.max(1, s.submissions));
   const lib = (s: ResultSession) => s.library_size;
@@ -215,7 +223,7 @@ export function ResultsPlots({ results, conditions, generations, maxItems }: Res
         {conds.map((c) => (
           <span key={c} className="legend-item">
             <span className="legend-swatch" style={{ background: colour(c) }} /> {label(c)}
-            <span className="muted small"> (n = {summary.get(c)?.n ?? 0})</span>
+            <span className="muted small"> (n = {results.by_condition.find((r) => r.condition === c)?.n ?? 0})</span>
           </span>
         ))}
         <span className="muted small">Error bars and bands: 95 % CIs. Dots: sessions. Faint lines: fits per chain.</span>
@@ -260,7 +268,7 @@ export function ResultsPlots({ results, conditions, generations, maxItems }: Res
           xTicks={integerTicks(1, maxGen, 12).map((g) => ({ value: g, text: String(g) }))}
         >
           {conds.map((c, i) => {
-            const rows: GenerationRow[] = [...(byGen.get(c) ?? [])].sort((a, b) => a.generation - b.generation);
+            const rows: Estimated<GenerationRow>[] = [...(byGen.get(c) ?? [])].sort((a, b) => a.generation - b.generation);
             const sessions = byCond.get(c) ?? [];
             const path = rows.map((r, k) => `${k ? 'L' : 'M'}${gx(r.generation + offset(i))},${y(r.mean)}`).join(' ');
             return (

@@ -1,6 +1,6 @@
 // The regressions behind the results figure: slopes across generations (RQ2) and items built at
 // equal effort (RQ3), as the server's analysis reports them.
-import type { CoefRow, Results, SummaryRow } from '../../api/admin';
+import type { CoefRow, Results, SummaryRow } from '../../client';
 import { fmt, fmtP } from './stats';
 import { CONDITION_LABELS } from './ResultsPlots';
 

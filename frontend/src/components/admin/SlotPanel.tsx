@@ -1,7 +1,7 @@
 // The selected slot: what it is, who holds it, and the experimenter's repairs — fail a lease
 // (the participant will not come back) or reopen a completed generation (redo it).
 import { useState } from 'react';
-import type { ActiveParticipant, GridChain, GridSlot } from '../../api/admin';
+import type { ActiveParticipant, GridChain, GridSlot } from '../../client';
 import { chainLabel } from './ChainGrid';
 import { formatSeconds } from './ActiveTable';
 

@@ -8,12 +8,17 @@ export type Route = (body: unknown, headers: Record<string, string>) => Reply | 
 export function fakeAdminServer(routes: Record<string, Route>) {
   const calls: { key: string; body: unknown; auth: string | undefined }[] = [];
   const fn = vi.fn(async (input: RequestInfo | URL, init: RequestInit = {}) => {
-    const url = String(input).replace(/^https?:\/\/[^/]+/, '');
-    const path = url.split('?')[0];
-    const key = `${init.method ?? 'GET'} ${path}`;
-    const headers = (init.headers ?? {}) as Record<string, string>;
-    const body = init.body ? JSON.parse(String(init.body)) : undefined;
-    calls.push({ key: url === path ? key : `${key}?${url.split('?')[1]}`, body, auth: headers.Authorization });
+    // The generated client sends a Request; downloads call fetch(url, init).
+    const req = input instanceof Request ? input : new Request(new URL(String(input), 'http://localhost'), init);
+    const url = new URL(req.url);
+    const key = `${req.method} ${url.pathname}`;
+    const headers: Record<string, string> = {};
+    req.headers.forEach((v, k) => {
+      headers[k === 'authorization' ? 'Authorization' : k] = v;
+    });
+    const text = await req.text();
+    const body = text ? JSON.parse(text) : undefined;
+    calls.push({ key: url.search ? `${key}${url.search}` : key, body, auth: headers.Authorization });
     const route = routes[key];
     if (!route) return new Response(JSON.stringify({ detail: `no route ${key}` }), { status: 404 });
     const r = await route(body, headers);

@@ -1,9 +1,11 @@
 // Fixtures for the console's tests: shapes as the server sends them (captured from a run).
-import type { ExperimentSummary, Grid, Results } from '../../api/admin';
+import type { ExperimentConfig, ExperimentSummary, Grid, Results } from '../../client';
+import { ExperimentConfigDefaults } from '../../client/defaults';
 
-export const CONFIG = {
+export const CONFIG: ExperimentConfig = {
+  ...ExperimentConfigDefaults,
   name: 'Pilot',
-  conditions: ['ds', 'np'] as ('ds' | 'np')[],
+  conditions: ['ds', 'np'],
   generations: 3,
   session_minutes: 10,
   solver_timeout: 30,

@@ -12,7 +12,7 @@ import {
   SearchPractice,
   TimeIntro,
 } from './tutorial';
-import type { Mode, SessionView } from '../../api/types';
+import type { Mode, SessionView } from '../../client';
 
 interface Step {
   id: string;

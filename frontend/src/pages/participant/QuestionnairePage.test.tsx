@@ -5,7 +5,7 @@ import { DonePage } from './DonePage';
 import { SessionContext, type SessionContextValue } from './session';
 import { participantApi } from '../../api/participant';
 import { fakeFetch, sessionView } from '../../test/fakeApi';
-import type { SessionView } from '../../api/types';
+import type { SessionView } from '../../client';
 
 function withSession(ui: React.ReactNode, session: SessionView, setSession = vi.fn()) {
   const ctx: SessionContextValue = {

@@ -1,6 +1,6 @@
 import { useState, type FormEvent } from 'react';
 import { useSession } from './session';
-import type { Answers, Question } from '../../api/types';
+import type { Answers, Question } from '../../client';
 
 const SCALE = [1, 2, 3, 4, 5, 6, 7];
 

@@ -2,7 +2,8 @@
 import { Suspense, lazy, useCallback, useEffect, useMemo, useRef, useState } from 'react';
 import { participantApi } from '../../api/participant';
 import { ApiError } from '../../api/http';
-import type { SessionView, UiEventKind } from '../../api/types';
+import type { SessionView } from '../../client';
+import type { UiEventKind } from '../../api/events';
 import { LoadingPage, MessagePage, Spinner } from '../../components/MessagePage';
 import { SessionContext, messageOf, type SessionContextValue } from './session';
 import { ConsentPage } from './ConsentPage';

@@ -3,7 +3,7 @@ import { useCallback, useEffect, useRef, useState } from 'react';
 import { useParams, useSearchParams } from 'react-router';
 import { enter } from '../../api/participant';
 import { ApiError } from '../../api/http';
-import type { EnterBody } from '../../api/types';
+import type { EnterBody } from '../../client';
 import { LoadingPage, MessagePage, Spinner } from '../../components/MessagePage';
 import { CompletionCode } from '../../components/CompletionCode';
 import { SessionApp } from './SessionApp';
@@ -52,12 +52,12 @@ export function StudyPage() {
         const since = waitingSince.current ?? Date.now();
         waitingSince.current = since;
         if ((Date.now() - since) / 1000 >= MAX_WAIT_SECONDS) {
-          setEntry({ kind: 'closed', status: 'no_place', message: 'no place became free in time', code: r.completion_code, url: r.redirect_url });
+          setEntry({ kind: 'closed', status: 'no_place', message: 'no place became free in time', code: r.completion_code ?? null, url: r.redirect_url ?? null });
         } else {
-          setEntry({ kind: 'wait', message: r.message, retryAfter: Math.max(3, r.retry_after ?? 15), since, code: r.completion_code, url: r.redirect_url });
+          setEntry({ kind: 'wait', message: r.message, retryAfter: Math.max(3, r.retry_after ?? 15), since, code: r.completion_code ?? null, url: r.redirect_url ?? null });
         }
       } else {
-        setEntry({ kind: 'closed', status: r.status, message: r.message, code: r.completion_code, url: r.redirect_url });
+        setEntry({ kind: 'closed', status: r.status, message: r.message, code: r.completion_code ?? null, url: r.redirect_url ?? null });
       }
     } catch (err) {
       if (err instanceof ApiError && (err.status === 404 || err.status === 422)) {

@@ -2,7 +2,8 @@
 // and small helpers every phase page uses.
 import { createContext, useContext } from 'react';
 import type { ParticipantApi } from '../../api/participant';
-import type { SessionView, UiEventKind } from '../../api/types';
+import type { SessionView } from '../../client';
+import type { UiEventKind } from '../../api/events';
 import { ApiError } from '../../api/http';
 
 export interface SessionContextValue {

@@ -3,7 +3,7 @@
 // must not differ between them.
 import { useMemo, useRef, useState } from 'react';
 import { UiIcon } from '../../components/UiIcon';
-import type { Mode, SessionView } from '../../api/types';
+import type { Mode, SessionView } from '../../client';
 import { ItemIcon } from '../../components/ItemIcon';
 import { Inventory, Slots } from '../../components/StatePanel';
 import { PlanView } from '../../components/PlanView';

@@ -1,5 +1,5 @@
 // Who is taking part now, with a link to each one's event timeline.
-import type { ActiveParticipant } from '../../../api/admin';
+import type { ActiveParticipant } from '../../../client';
 import { ActiveTable } from '../../../components/admin/ActiveTable';
 
 interface Props {

@@ -1,5 +1,5 @@
 // The chain grid, refreshed every 2 s, and the panel of the slot clicked in it (fail / reopen).
-import type { Grid, GridSlot } from '../../../api/admin';
+import type { Grid, GridSlot } from '../../../client';
 import { Spinner } from '../../../components/MessagePage';
 import { ChainGrid, chainLabel } from '../../../components/admin/ChainGrid';
 import { SlotPanel } from '../../../components/admin/SlotPanel';

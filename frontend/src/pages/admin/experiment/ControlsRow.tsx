@@ -1,6 +1,6 @@
 // The two cards under the title: running the experiment (its URL, launching batches, its
 // status) and exporting its data (with every setting listed).
-import type { ExperimentInfo, ExperimentSummary } from '../../../api/admin';
+import type { ExperimentInfo, ExperimentSummary } from '../../../client';
 import { CopyableUrl } from '../../../components/admin/CopyButton';
 import { ExportButtons } from '../../../components/admin/ExportButtons';
 import { useAdmin } from '../auth';

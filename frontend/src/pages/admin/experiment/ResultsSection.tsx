@@ -1,5 +1,5 @@
 // The results: the paper's figure (plots A–D) and the tables, from the completed sessions.
-import type { ExperimentConfig, Results } from '../../../api/admin';
+import type { ExperimentConfig, Results } from '../../../client';
 import { Spinner } from '../../../components/MessagePage';
 import { ResultsPlots } from '../../../components/admin/ResultsPlots';
 import { ResultsTables } from '../../../components/admin/ResultsTables';
@@ -38,7 +38,7 @@ export function ResultsSection({ results, error, loading, onRefresh, config }: P
       )}
       {results && results.n_sessions > 0 && (
         <>
-          <ResultsPlots results={results} conditions={config.conditions} generations={config.generations} maxItems={config.goals_per_generation} />
+          <ResultsPlots results={results} conditions={config.conditions ?? []} generations={config.generations} maxItems={config.goals_per_generation} />
           <ResultsTables results={results} />
         </>
       )}

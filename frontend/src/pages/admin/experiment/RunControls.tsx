@@ -1,6 +1,6 @@
 // Running an experiment: launching batches and changing its status (pause, resume, finish).
 import { useState } from 'react';
-import type { ExperimentStatus } from '../../../api/admin';
+import type { SettableStatus } from '../../../client';
 import { errorText, useAdmin } from '../auth';
 
 export function LaunchControl({ experimentId, status, onDone }: { experimentId: string; status: string; onDone: () => void }) {
@@ -69,7 +69,7 @@ export function StatusControl({
   const [busy, setBusy] = useState(false);
   const [confirmFinish, setConfirmFinish] = useState(false);
   const [error, setError] = useState<string | null>(null);
-  const set = async (to: ExperimentStatus) => {
+  const set = async (to: SettableStatus) => {
     setBusy(true);
     setError(null);
     try {

@@ -1,4 +1,4 @@
-import type { GridChain, GridSlot } from '../../../api/admin';
+import type { GridChain, GridSlot } from '../../../client';
 
 /** The slot of a chain at a generation. */
 export function findSlot(chains: GridChain[], chainId: number, generation: number): { chain: GridChain; slot: GridSlot } | null {

@@ -1,6 +1,6 @@
 // What the task page tells the participant after an action, and the small pure helpers the
 // feedback card and the job panel share.
-import type { DPFailure } from '../../../api/types';
+import type { DPFailure } from '../../../client';
 
 export type Feedback =
   | { kind: 'error'; title: string; lines: string[] }

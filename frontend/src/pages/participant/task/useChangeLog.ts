@@ -2,7 +2,7 @@
 // 3 s in editing, and one when the page goes away), so the dataset has every edit without an
 // event per block drag.
 import { useCallback, useEffect, useRef } from 'react';
-import type { UiEventKind } from '../../../api/types';
+import type { UiEventKind } from '../../../api/events';
 import type { WorkspaceChange } from '../../../blockly/BlocklyWorkspace';
 import { blockCounts, type SerializedWorkspace } from '../../../blockly/program';
 

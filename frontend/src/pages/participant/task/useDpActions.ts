@@ -3,7 +3,8 @@
 // browser refuses (no program, an incomplete one) is logged as `run_refused` / `teach_refused`
 // so the dataset shows attempts that never reached the server.
 import type { ParticipantApi } from '../../../api/participant';
-import type { DPMacro, SessionView, UiEventKind } from '../../../api/types';
+import type { DPMacro, SessionView } from '../../../client';
+import type { UiEventKind } from '../../../api/events';
 import { BLOCK, pickDpProgram, teachProblems } from '../../../blockly/program';
 import { inventoryChanges } from './feedback';
 import type { TaskTools } from './tools';

@@ -2,7 +2,7 @@
 // the local clock says time is up but the server says otherwise, the task carries on.
 import { useCallback, useRef } from 'react';
 import type { ParticipantApi } from '../../../api/participant';
-import type { SessionView } from '../../../api/types';
+import type { SessionView } from '../../../client';
 import type { TaskTools } from './tools';
 
 interface Options {

@@ -1,7 +1,7 @@
 // What just changed in the state panel (inventory counts, goals built), highlighted for a
 // few seconds after an action.
 import { useCallback, useEffect, useState } from 'react';
-import type { SessionView } from '../../../api/types';
+import type { SessionView } from '../../../client';
 import { builtGoals, inventoryChanges, newlyBuilt } from './feedback';
 
 export const HIGHLIGHT_MS = 4000;

@@ -1,7 +1,7 @@
 // What Run (and Teach) will act on, in words, for the toolbar: recomputed after each edit or
 // selection.
 import { useCallback, useEffect, useState, type RefObject } from 'react';
-import type { Mode } from '../../../api/types';
+import type { Mode } from '../../../client';
 import type { BlocklyWorkspaceHandle } from '../../../blockly/BlocklyWorkspace';
 import { pickDpProgram, pickSearchProblem, type SerializedWorkspace } from '../../../blockly/program';
 import { itemLabel } from '../../../craft/items';

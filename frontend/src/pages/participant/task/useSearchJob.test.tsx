@@ -1,7 +1,7 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
 import { act, renderHook } from '@testing-library/react';
 import { useElapsed, useSearchJob, POLL_MS } from './useSearchJob';
-import type { JobView } from '../../../api/types';
+import type { JobView } from '../../../client';
 
 const job = (over: Partial<JobView> = {}): JobView => ({
   id: 'j1',
@@ -10,6 +10,7 @@ const job = (over: Partial<JobView> = {}): JobView => ({
   hint: 'wood stick and wool',
   elapsed: 0,
   cancel_requested: false,
+  queued_seconds: null,
   ...over,
 });
 

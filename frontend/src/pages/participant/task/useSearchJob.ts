@@ -3,7 +3,7 @@
 import { useCallback, useEffect, useRef, useState } from 'react';
 import { ApiError } from '../../../api/http';
 import type { ParticipantApi } from '../../../api/participant';
-import { FINAL_JOB_STATUSES, type JobView } from '../../../api/types';
+import { FINAL_JOB_STATUSES, type JobView } from '../../../client';
 
 export const POLL_MS = 250;
 

@@ -3,7 +3,8 @@
 // still running from before a refresh is followed again.
 import { useEffect, useRef, useState } from 'react';
 import type { ParticipantApi } from '../../../api/participant';
-import type { JobView, SessionView, UiEventKind } from '../../../api/types';
+import type { JobView, SessionView } from '../../../client';
+import type { UiEventKind } from '../../../api/events';
 import { pickSearchProblem } from '../../../blockly/program';
 import { builtGoals, inventoryChanges, newlyBuilt, type Outcome } from './feedback';
 import type { TaskTools } from './tools';
@@ -53,7 +54,7 @@ export function useSearches({ tools, api, session, refresh, log, show }: Options
     if (resumed.current || !session.job || session.mode === 'dp') return;
     resumed.current = true;
     before.current = { inventory: session.inventory, built: builtGoals(session.goals) };
-    track({ id: session.job.id, status: session.job.status, goal: session.job.goal, hint: '', elapsed: 0, cancel_requested: false });
+    track({ id: session.job.id, status: session.job.status, goal: session.job.goal, hint: '', elapsed: 0, cancel_requested: false, queued_seconds: null });
   }, [session, track]);
 
   const submit = async (goal: string, hint: string) => {

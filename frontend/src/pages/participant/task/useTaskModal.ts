@@ -1,6 +1,6 @@
 // Which dialog is open on the task page; opening and closing the books is logged.
 import { useState } from 'react';
-import type { UiEventKind } from '../../../api/types';
+import type { UiEventKind } from '../../../api/events';
 
 export type TaskModal = 'recipes' | 'library' | 'finish' | 'help';
 
