@@ -1,0 +1,136 @@
+// Issue 10 in the console: the study link with its warning, pilot previews, batches with their
+// own condition set, the config editor of a draft, and the repair plan before a rejection.
+import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
+import { render, screen, waitFor, within } from '@testing-library/react';
+import userEvent from '@testing-library/user-event';
+import { MemoryRouter, Route, Routes } from 'react-router';
+import { AdminExperiment } from '../AdminApp';
+import { ADMIN_TOKEN_KEY } from '../auth';
+import { fakeAdminServer, type Route as FakeRoute } from '../../../components/admin/fakeAdminServer';
+import { GRID, RESULTS, SUMMARY } from '../../../components/admin/fixtures';
+
+const ID = SUMMARY.id;
+const LINK = {
+  participant_url: `http://127.0.0.1:8000/study/${ID}?PROLIFIC_PID={{%PROLIFIC_PID%}}`,
+  base_url: 'http://127.0.0.1:8000',
+  source: 'served address',
+  warning: 'the participant link points at 127.0.0.1, which participants on Prolific cannot reach: set NATPROG_PUBLIC_URL',
+};
+
+function server(status: 'draft' | 'live', overrides: Record<string, FakeRoute> = {}) {
+  const summary = { ...SUMMARY, status };
+  const grid = { ...GRID, experiment: { ...GRID.experiment, status } };
+  return fakeAdminServer({
+    [`GET /api/admin/experiments/${ID}`]: () => ({ json: summary }),
+    [`GET /api/admin/experiments/${ID}/grid`]: () => ({ json: grid }),
+    [`GET /api/admin/experiments/${ID}/results`]: () => ({ json: RESULTS }),
+    [`GET /api/admin/experiments/${ID}/link`]: () => ({ json: LINK }),
+    ...overrides,
+  });
+}
+
+function renderPage() {
+  sessionStorage.setItem(ADMIN_TOKEN_KEY, 't');
+  return render(
+    <MemoryRouter initialEntries={[`/admin/experiments/${ID}`]}>
+      <Routes>
+        <Route path="/admin/experiments/:id" element={<AdminExperiment />} />
+      </Routes>
+    </MemoryRouter>,
+  );
+}
+
+beforeEach(() => sessionStorage.clear());
+afterEach(() => vi.unstubAllGlobals());
+
+describe('study setup in the console', { timeout: 20_000 }, () => {
+  it('warns when the participant link is local, and makes a pilot preview link', async () => {
+    const s = server('live', {
+      [`POST /api/admin/experiments/${ID}/pilot`]: (body) => ({
+        status: 201,
+        json: { session_id: 9, token: 'ptok', url: `http://x/study/${ID}?pilot=ptok`, condition: (body as { condition: string | null }).condition ?? 'dp', generation: 2, chain_id: 1 },
+      }),
+    });
+    renderPage();
+    expect(await screen.findByTestId('link-warning')).toHaveTextContent('cannot reach');
+    expect(screen.getByTestId('study-link')).toHaveTextContent('127.0.0.1:8000/study/');
+    const user = userEvent.setup();
+    await user.selectOptions(screen.getByTestId('pilot-condition'), 'ds');
+    await user.click(screen.getByTestId('pilot-start'));
+    expect(await screen.findByTestId('pilot-url')).toHaveAttribute('href', `http://x/study/${ID}?pilot=ptok`);
+    expect(screen.getByTestId('pilot-result')).toHaveTextContent('DS, generation 2');
+    expect(s.calls.find((c) => c.key.endsWith('/pilot'))?.body).toEqual({ condition: 'ds' });
+    // a live experiment's texts are not editable any more
+    expect(screen.queryByTestId('config-editor')).toBeNull();
+  });
+
+  it('adds batches with their own condition set, keeping a draft a draft', async () => {
+    const s = server('draft', {
+      [`POST /api/admin/experiments/${ID}/launch`]: () => ({ json: { batches: [3], status: 'draft' } }),
+    });
+    renderPage();
+    const line = await screen.findByTestId('batch-line');
+    const user = userEvent.setup();
+    const first = (SUMMARY.config.conditions ?? [])[0];
+    await user.click(within(line).getByTestId(`batch-condition-${first}`));
+    await user.click(within(line).getByTestId('batch-add'));
+    expect(await screen.findByTestId('batch-message')).toHaveTextContent('the experiment is draft');
+    const body = s.calls.find((c) => c.key.endsWith('/launch'))?.body as { conditions: string[]; live: boolean };
+    expect(body.live).toBe(false);
+    expect(body.conditions).toEqual((SUMMARY.config.conditions ?? []).filter((c) => c !== first));
+  });
+
+  it('edits a draft’s consent text and comprehension check, and shows the server’s refusal', async () => {
+    let saved: Record<string, unknown> | null = null;
+    server('draft', {
+      [`PUT /api/admin/experiments/${ID}/config`]: (body) => {
+        const config = body as Record<string, unknown>;
+        if ((config.comprehension as unknown[]).length > 1) return { status: 422, json: { detail: 'comprehension.1.answer: answer 5 is not one of the 2 options' } };
+        saved = config;
+        return { json: { id: ID, name: SUMMARY.name, status: 'draft', config } };
+      },
+    });
+    renderPage();
+    const editor = await screen.findByTestId('config-editor');
+    const user = userEvent.setup();
+    await user.click(within(editor).getByText(/Texts, comprehension check/));
+    const consent = screen.getByTestId('config-consent_text');
+    await user.clear(consent);
+    await user.type(consent, '## Consent{enter}{enter}REC 2024/17');
+    const comprehension = screen.getByTestId('config-comprehension');
+    await user.clear(comprehension);
+    await user.click(comprehension);
+    await user.paste(JSON.stringify([{ id: 'a', text: 'Q?', options: ['x', 'y'], answer: 0 }, { id: 'b', text: 'R?', options: ['x', 'y'], answer: 5 }]));
+    await user.click(screen.getByTestId('config-save'));
+    expect(await screen.findByTestId('config-message')).toHaveTextContent('answer 5 is not one of the 2 options');
+    await user.clear(comprehension);
+    await user.paste(JSON.stringify([{ id: 'a', text: 'Q?', options: ['x', 'y'], answer: 0 }]));
+    await user.click(screen.getByTestId('config-save'));
+    await waitFor(() => expect(screen.getByTestId('config-message')).toHaveTextContent('Saved.'));
+    expect(saved!.consent_text).toBe('## Consent\n\nREC 2024/17');
+    expect(saved!.comprehension).toEqual([{ id: 'a', text: 'Q?', options: ['x', 'y'], answer: 0 }]);
+  });
+
+  it('explains what rejecting a completed generation does before doing it', async () => {
+    const s = server('live', {
+      'GET /api/admin/slots/4/repair': () => ({
+        json: {
+          slot_id: 4,
+          generation: 1,
+          session_id: 2,
+          allowed: true,
+          additions: 2,
+          explanation: 'The session of generation 1 is rejected and the slot opens again. Its 2 library addition(s) are withdrawn.',
+        },
+      }),
+      'POST /api/admin/slots/4/reopen': () => ({ json: { id: 4, status: 'open', generation: 1, session_id: null } }),
+    });
+    renderPage();
+    const user = userEvent.setup();
+    await user.click(await screen.findByTestId(`slot-${GRID.chains[1].batch}-${GRID.chains[1].condition}-1`));
+    await user.click(await screen.findByTestId('slot-reopen'));
+    expect(await screen.findByTestId('repair-explanation')).toHaveTextContent('Its 2 library addition(s) are withdrawn');
+    await user.click(screen.getByTestId('slot-reopen-confirm'));
+    await waitFor(() => expect(s.calls.some((c) => c.key === 'POST /api/admin/slots/4/reopen')).toBe(true));
+  });
+});
