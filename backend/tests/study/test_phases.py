@@ -347,3 +347,20 @@ def test_results_wait_for_enough_data_and_carry_their_n(factory) -> None:
         (2, 1),
         (3, 2),
     ]
+
+
+def test_the_view_says_when_the_task_time_ran_out(factory) -> None:
+    with factory() as db:
+        experiment = _experiment(db, batches=2)
+        early = _enter(db, experiment, "p1")
+        sessions.advance(db, early, "instructions", agree=True)
+        sessions.advance(db, early, "task")
+        sessions.advance(db, early, "questionnaire")  # "I'm done" with time left
+        assert sessions.view(db, early)["time_up"] is False
+
+        late = _enter(db, experiment, "p2")
+        sessions.advance(db, late, "instructions", agree=True)
+        sessions.advance(db, late, "task")
+        _back(db, late, 10.5, "task_started_at", "task_ends_at")  # the 10 minutes are over
+        sessions.advance(db, late, "questionnaire")
+        assert sessions.view(db, late)["time_up"] is True
