@@ -9,8 +9,10 @@ import { fileURLToPath } from 'node:url';
 export const PORT = Number(process.env.NATPROG_E2E_PORT ?? 8765);
 export const BASE_URL = `http://127.0.0.1:${PORT}`;
 export const ADMIN_TOKEN = 'e2e-admin';
-// The fake Prolific (backend/tests/prolific/fake_prolific.py) the server is pointed at.
-export const FAKE_PROLIFIC_URL = `http://127.0.0.1:${PORT + 1}`;
+// The fake Prolific (backend/tests/prolific/fake_prolific.py) the server is pointed at, on a
+// port of its own (PORT + 1000: runs on neighbouring ports must not collide).
+export const FAKE_PROLIFIC_PORT = Number(process.env.NATPROG_E2E_PROLIFIC_PORT ?? PORT + 1000);
+export const FAKE_PROLIFIC_URL = `http://127.0.0.1:${FAKE_PROLIFIC_PORT}`;
 export const FAKE_PROLIFIC_TOKEN = 'fake-prolific-token';
 
 const here = fileURLToPath(new URL('.', import.meta.url));
@@ -48,7 +50,7 @@ export default defineConfig({
   ],
   webServer: [
     {
-      command: `../.venv/bin/python ../backend/tests/prolific/fake_prolific.py --port ${PORT + 1}`,
+      command: `../.venv/bin/python ../backend/tests/prolific/fake_prolific.py --port ${FAKE_PROLIFIC_PORT}`,
       cwd: here,
       url: `${FAKE_PROLIFIC_URL}/fake/state`,
       timeout: 60_000,
