@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench demo clean frontend test-backend test-frontend test-e2e redis
+.PHONY: run test lint bench demo clean frontend test-backend test-frontend test-e2e redis deploy-tools
 
 $(STAMP): backend/pyproject.toml
 	python3 -m venv $(VENV)
@@ -35,7 +35,7 @@ demo: $(STAMP)
 
 test: test-backend test-frontend test-e2e
 
-test-backend: $(STAMP) redis
+test-backend: $(STAMP) redis deploy-tools
 	$(VENV)/bin/ruff check backend bench
 	$(VENV)/bin/ruff format --check backend bench
 	cd backend && ../$(PY) -m pytest
@@ -45,6 +45,11 @@ test-backend: $(STAMP) redis
 redis:
 	command -v redis-server >/dev/null || (apt-get update -qq && apt-get install -y -qq redis-server >/dev/null)
 	redis-cli -p 6379 ping >/dev/null 2>&1 || redis-server --port 6379 --save '' --daemonize yes
+
+# tests/test_deploy.py checks docker-compose.yml and the Caddyfile with the real tools.
+deploy-tools:
+	command -v docker-compose >/dev/null || (apt-get update -qq && apt-get install -y -qq docker-compose >/dev/null)
+	command -v caddy >/dev/null || (apt-get update -qq && apt-get install -y -qq caddy >/dev/null)
 
 test-frontend: frontend/node_modules/.installed
 	cd frontend && npm run typecheck --silent && npm test --silent

@@ -21,8 +21,6 @@ from natprog.api.strict_json import BodyGuard, SafeJSONResponse
 from natprog.jobs import JobRunner
 from natprog.settings import Settings, get_settings
 
-FRONTEND = Path(__file__).resolve().parents[3] / "frontend" / "dist"
-
 
 def create_app(settings: Settings | None = None, runner: JobRunner | None = None) -> FastAPI:
     settings = settings or get_settings()
@@ -64,11 +62,11 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     app.include_router(flow.admin)
     app.include_router(prolific.admin)
     app.include_router(prolific.hooks)
-    _mount_frontend(app)
+    _mount_frontend(app, settings.resolved_frontend_dir())
     return app
 
 
-def _mount_frontend(app: FastAPI) -> None:
+def _mount_frontend(app: FastAPI, root: Path) -> None:
     """Serve the built participant app and console on the same origin, when it is built."""
 
     @app.get("/{path:path}", include_in_schema=False, response_model=None)
@@ -76,8 +74,8 @@ def _mount_frontend(app: FastAPI) -> None:
         if path.startswith("api/"):
             return JSONResponse({"detail": f"no API route /{path}"}, status_code=404)
         try:
-            file = (FRONTEND / path).resolve()
-            found = bool(path) and FRONTEND in file.parents and file.is_file()
+            file = (root / path).resolve()
+            found = bool(path) and root in file.parents and file.is_file()
         except (ValueError, OSError):  # a NUL byte or an over-long name: no such file
             found = False
         if found:
@@ -87,7 +85,7 @@ def _mount_frontend(app: FastAPI) -> None:
                 {"Cache-Control": "public, max-age=31536000, immutable"} if immutable else None
             )
             return FileResponse(file, headers=headers)
-        index = FRONTEND / "index.html"
+        index = root / "index.html"
         if index.is_file():
             return FileResponse(index)
         return HTMLResponse(
