@@ -31,6 +31,11 @@ class Settings(BaseSettings):
     # How much lower than the API's the planner workers' CPU priority is (os.nice), so that a
     # machine running both keeps answering participants while searches run.
     worker_nice: int = Field(default=10, ge=0, le=19, alias="NATPROG_WORKER_NICE")
+    # The built web app; unset: the copy packaged with natprog (natprog/web: in the image, or
+    # in a wheel built after `make frontend`), else the checkout's frontend/dist.
+    frontend_dir: Path | None = Field(default=None, alias="NATPROG_FRONTEND_DIR")
+    # "json": one JSON object per log line (for a log collector); "text": for a terminal.
+    log_format: Literal["text", "json"] = Field(default="text", alias="NATPROG_LOG_FORMAT")
     # Prolific's API (natprog.prolific): on when a token is set.
     prolific_token: str = Field(default="", alias="NATPROG_PROLIFIC_TOKEN")
     prolific_api_url: str = Field(
@@ -47,6 +52,15 @@ class Settings(BaseSettings):
     @property
     def prolific_enabled(self) -> bool:
         return bool(self.prolific_token)
+
+    def resolved_frontend_dir(self) -> Path:
+        """Where the built web app is served from (see `frontend_dir`)."""
+        if self.frontend_dir is not None:
+            return self.frontend_dir.resolve()
+        packaged = Path(__file__).resolve().parent / "web"
+        if (packaged / "index.html").is_file():
+            return packaged
+        return Path(__file__).resolve().parents[2] / "frontend" / "dist"
 
     def resolved_admin_token(self) -> str:
         """The admin token: the configured one, else one generated once and kept in data_dir."""
