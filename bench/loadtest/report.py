@@ -23,7 +23,7 @@ from common import (
 )
 from loadtest.metrics import CancelSample, JobSample, Metrics
 from loadtest.scenario import Outcome
-from loadtest.settings import FINAL, TARGET_CANCEL_P99, TARGET_P95
+from loadtest.settings import FINAL, TARGET_BURST_P95, TARGET_CANCEL_P99, TARGET_P95
 
 LOAD_ENDPOINT = re.compile(r"^(GET|POST|PUT) /api/(session|experiments)")
 ENDPOINT_HEAD = ("endpoint", "n", "p50", "p95", "p99", "max", "errors", "expected 4xx", "p95 met?")
@@ -186,6 +186,12 @@ def targets(o: Outcome) -> list[tuple[str, str, str, str]]:
                 f"{ms(bp95)} ({bw})",
                 "< 100 ms",
                 met(bp95 < TARGET_P95) if bw else met(None),
+            ),
+            (
+                "arrival burst: worst p95, issue 8's target for a burst",
+                f"{ms(bp95)} ({bw})",
+                f"< {TARGET_BURST_P95:.0f} s",
+                met(bp95 < TARGET_BURST_P95) if bw else met(None),
             ),
         ]
     return rows

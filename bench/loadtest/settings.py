@@ -14,6 +14,7 @@ PG_URL = "postgresql+psycopg://root@127.0.0.1:5432/{name}"
 ADMIN_TOKEN = "load-test-" + uuid.uuid4().hex[:12]
 TARGET_P95 = 0.100
 TARGET_CANCEL_P99 = 0.100
+TARGET_BURST_P95 = 2.0  # issue 8: 50 arrivals at once on SQLite, every request p95 under 2 s
 FINAL = frozenset({"solved", "failed", "timeout", "cancelled", "error"})
 
 # Think times and intervals, in seconds: what a person and the participant app would do.

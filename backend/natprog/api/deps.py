@@ -88,17 +88,6 @@ async def get_caller(
 CallerDep = Annotated[Caller, Depends(get_caller)]
 
 
-def get_reading_participant(
-    db: ReadDbDep, authorization: Annotated[str | None, Header()] = None
-) -> StudySession:
-    session = sessions.by_token(db, _bearer(authorization))
-    db.commit()  # hold no connection between threadpool calls
-    return session
-
-
-ReadParticipantDep = Annotated[StudySession, Depends(get_reading_participant)]
-
-
 def require_admin(
     request: Request,
     services: ServicesDep,

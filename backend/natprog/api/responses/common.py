@@ -56,7 +56,7 @@ def file_response(media_type: str, description: str) -> dict[int | str, dict[str
 
 
 # The auth schemes, declared for the OpenAPI schema (and so for the generated client): the
-# checks themselves are `deps.get_participant` and `deps.require_admin`. auto_error=False: a
+# checks themselves are `deps.get_caller` and `deps.require_admin`. auto_error=False: a
 # missing or malformed header is answered by those checks, with the app's own 401 body.
 participant_bearer = HTTPBearer(
     scheme_name="ParticipantToken",
