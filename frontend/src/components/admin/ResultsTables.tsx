@@ -12,6 +12,9 @@ function Coef({ row }: { row: CoefRow }) {
         {row.ci_low === null && row.ci_high === null ? '–' : `[${fmt(row.ci_low)}, ${fmt(row.ci_high)}]`}
       </td>
       <td className="num">{fmtP(row.p)}</td>
+      <td className="num" data-testid="coef-n">
+        {row.n == null ? '–' : `${row.n}${row.n_chains == null ? '' : ` (${row.n_chains} chain${row.n_chains === 1 ? '' : 's'})`}`}
+      </td>
       <td className="muted small">{row.model}</td>
     </>
   );
@@ -28,7 +31,11 @@ function CoefTable<R extends CoefRow & { condition?: string; effort?: string }>(
   const { testId, error, rows, first, label } = props;
   return (
     <>
-      {error && <p className="muted small">{error}</p>}
+      {error && (
+        <p className="muted small" data-testid={`${testId}-note`}>
+          {error}
+        </p>
+      )}
       {rows.length > 0 && (
         <table className="admin-table compact" data-testid={testId}>
           <thead>
@@ -38,6 +45,7 @@ function CoefTable<R extends CoefRow & { condition?: string; effort?: string }>(
               <th className="num">estimate</th>
               <th className="num">95 % CI</th>
               <th className="num">p</th>
+              <th className="num" title="Completed sessions (and chains) the estimate rests on">n</th>
               <th>model</th>
             </tr>
           </thead>

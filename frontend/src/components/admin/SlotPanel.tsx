@@ -1,7 +1,7 @@
 // The selected slot: what it is, who holds it, and the experimenter's repairs — fail a lease
 // (the participant will not come back) or reopen a completed generation (redo it).
-import { useState } from 'react';
-import type { ActiveParticipant, GridChain, GridSlot } from '../../client';
+import { useEffect, useState } from 'react';
+import type { ActiveParticipant, GridChain, GridSlot, RepairPlan } from '../../client';
 import { chainLabel } from './ChainGrid';
 import { formatSeconds } from './ActiveTable';
 
@@ -17,12 +17,29 @@ interface Props {
   onClose: () => void;
   /** Open the confirmation for this action at once (from the participants table). */
   initialConfirm?: 'fail' | 'reopen' | null;
+  /** What rejecting the slot's session would do, in words (GET /api/admin/slots/{id}/repair). */
+  repairPlan?: (slotId: number) => Promise<RepairPlan>;
 }
 
-export function SlotPanel({ chain, slot, participant, laterTaken, onEvents, onFail, onReopen, onClose, initialConfirm = null }: Props) {
+export function SlotPanel({ chain, slot, participant, laterTaken, onEvents, onFail, onReopen, onClose, initialConfirm = null, repairPlan }: Props) {
   const [confirm, setConfirm] = useState<'fail' | 'reopen' | null>(initialConfirm);
   const [busy, setBusy] = useState(false);
   const [error, setError] = useState<string | null>(null);
+  const [plan, setPlan] = useState<RepairPlan | null>(null);
+
+  // Before a completed session is rejected, the server says what it would do to the chain.
+  useEffect(() => {
+    setPlan(null);
+    if (confirm !== 'reopen' || !repairPlan) return;
+    let alive = true;
+    repairPlan(slot.id).then(
+      (p) => alive && setPlan(p),
+      (err) => alive && setError(err instanceof Error ? err.message : String(err)),
+    );
+    return () => {
+      alive = false;
+    };
+  }, [confirm, repairPlan, slot.id]);
 
   const act = async (what: 'fail' | 'reopen') => {
     setBusy(true);
@@ -104,11 +121,21 @@ export function SlotPanel({ chain, slot, participant, laterTaken, onEvents, onFa
       )}
       {confirm === 'reopen' && slot.status === 'completed' && (
         <div className="confirm-box" role="group" aria-label="Confirm reopening the slot">
-          <p>
-            Reopen generation {slot.generation}? Its session’s library additions are withdrawn (kept as events), the session is
-            marked abandoned, and the generation is run again by the next participant.
-          </p>
-          <button type="button" className="btn btn-danger" onClick={() => void act('reopen')} disabled={busy} data-testid="slot-reopen-confirm">
+          {plan ? (
+            <p data-testid="repair-explanation">{plan.explanation}</p>
+          ) : (
+            <p>
+              Reopen generation {slot.generation}? Its session’s library additions are withdrawn (kept as events), the session is
+              marked abandoned, and the generation is run again by the next participant.
+            </p>
+          )}
+          <button
+            type="button"
+            className="btn btn-danger"
+            onClick={() => void act('reopen')}
+            disabled={busy || (plan !== null && !plan.allowed)}
+            data-testid="slot-reopen-confirm"
+          >
             {busy ? 'Reopening…' : 'Yes, reopen it'}
           </button>{' '}
           <button type="button" className="btn" onClick={() => setConfirm(null)} disabled={busy}>

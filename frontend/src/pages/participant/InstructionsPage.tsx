@@ -11,7 +11,10 @@ import {
   SearchIntro,
   SearchPractice,
   TimeIntro,
+  type PracticeOutcome,
 } from './tutorial';
+import { Markdown } from '../../components/Markdown';
+import { ComprehensionCheck } from './ComprehensionCheck';
 import type { Mode, SessionView } from '../../client';
 
 interface Step {
@@ -20,9 +23,19 @@ interface Step {
   body: ReactNode;
 }
 
-export function tutorialSteps(mode: Mode, session: SessionView, onPractice: (what: string) => void): Step[] {
+export function tutorialSteps(
+  mode: Mode,
+  session: SessionView,
+  onPractice: (what: string) => void,
+  onOutcome?: (o: PracticeOutcome) => void,
+): Step[] {
   const book = session.recipe_book;
-  const steps: Step[] = [
+  const steps: Step[] = [];
+  if (session.instructions_text?.trim()) {
+    // The experimenter's own instructions (Markdown) come first.
+    steps.push({ id: 'about', title: 'About this study', body: <Markdown source={session.instructions_text} testId="instructions-text" /> });
+  }
+  steps.push(
     { id: 'goal', title: 'Goal', body: <GoalIntro session={session} /> },
     {
       id: 'crafting',
@@ -38,16 +51,16 @@ export function tutorialSteps(mode: Mode, session: SessionView, onPractice: (wha
       ),
     },
     { id: 'recipes', title: 'Recipes and inventory', body: <RecipeIntro session={session} /> },
-  ];
+  );
   if (mode === 'dp') {
     steps.push(
       { id: 'programs', title: 'Programs', body: <DpIntro /> },
-      { id: 'practice', title: 'Try it', body: <DpPractice book={book} /> },
+      { id: 'practice', title: 'Try it', body: <DpPractice book={book} onOutcome={onOutcome} /> },
     );
   } else {
     steps.push(
       { id: 'search', title: 'Search problems', body: <SearchIntro /> },
-      { id: 'practice', title: 'Try it', body: <SearchPractice book={book} mode={mode} /> },
+      { id: 'practice', title: 'Try it', body: <SearchPractice book={book} mode={mode} onOutcome={onOutcome} /> },
     );
   }
   steps.push({ id: 'time', title: 'Time', body: <TimeIntro session={session} /> });
@@ -55,13 +68,20 @@ export function tutorialSteps(mode: Mode, session: SessionView, onPractice: (wha
 }
 
 export default function InstructionsPage() {
-  const { api, session, setSession, log, problem } = useSession();
+  const { api, session, setSession, refresh, log, problem } = useSession();
+  const [checking, setChecking] = useState(false);
+  const needsCheck = (session.comprehension?.length ?? 0) > 0 && !session.comprehension_passed;
   const [index, setIndex] = useState(0);
   const [busy, setBusy] = useState(false);
   const [error, setError] = useState<string | null>(null);
   const heading = useRef<HTMLHeadingElement>(null);
   const mode = session.mode;
-  const steps = tutorialSteps(mode, session, (what) => log('tutorial_step', { step: 'crafting', practice: what }));
+  const steps = tutorialSteps(
+    mode,
+    session,
+    (what) => log('tutorial_step', { step: 'crafting', practice: what }),
+    (outcome) => log('practice_run', { mode, ...outcome }),
+  );
   const step = steps[index];
   const last = index === steps.length - 1;
   const minutes = minutesText(session.session_seconds).replace(/ minutes?$/, '-minute');
@@ -76,10 +96,15 @@ export default function InstructionsPage() {
     // eslint-disable-next-line react-hooks/exhaustive-deps
   }, [index]);
 
-  const start = async () => {
+  const start = async (afterCheck = false) => {
+    if (needsCheck && !afterCheck) {
+      log('tutorial_done', { mode, steps: steps.length });
+      setChecking(true);
+      return;
+    }
     setBusy(true);
     setError(null);
-    log('tutorial_done', { mode, steps: steps.length });
+    if (!afterCheck) log('tutorial_done', { mode, steps: steps.length });
     try {
       setSession(await api.setPhase('task'));
     } catch (err) {
@@ -87,6 +112,26 @@ export default function InstructionsPage() {
       setBusy(false);
     }
   };
+
+  if (checking) {
+    return (
+      <main className="page page-medium" data-testid="instructions-page" data-mode={mode}>
+        <ComprehensionCheck
+          token={api.token}
+          session={session}
+          problem={problem}
+          onPassed={() => void start(true)}
+          onScreenedOut={() => void refresh()}
+          onReview={() => setChecking(false)}
+        />
+        {error && (
+          <p className="alert alert-error" role="alert">
+            {error}
+          </p>
+        )}
+      </main>
+    );
+  }
 
   return (
     <main className="page page-medium" data-testid="instructions-page" data-mode={mode}>
@@ -129,7 +174,7 @@ export default function InstructionsPage() {
           </button>
           {last ? (
             <button type="button" className="btn btn-primary btn-large" onClick={() => void start()} disabled={busy} data-testid="start-task">
-              {busy ? 'Starting…' : `Start the ${minutes} task`}
+              {busy ? 'Starting…' : needsCheck ? 'Continue' : `Start the ${minutes} task`}
             </button>
           ) : (
             <button type="button" className="btn btn-primary" onClick={() => setIndex((i) => i + 1)} data-testid="tutorial-next">

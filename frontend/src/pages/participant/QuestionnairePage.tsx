@@ -39,8 +39,30 @@ export function QuestionnairePage() {
   const [busy, setBusy] = useState(false);
   const [error, setError] = useState<string | null>(null);
   const built = session.goals.filter((g) => g.built).length;
+  // When the task's time ran out the participant is told so, clearly, before the questions.
+  const [timeUpSeen, setTimeUpSeen] = useState(false);
 
   const missing = session.questions.filter((q) => q.kind === 'likert' && typeof answers[q.id] !== 'number').map((q) => q.id);
+
+  if (session.time_up && !timeUpSeen) {
+    return (
+      <main className="page page-narrow" data-testid="time-up-page">
+        <article className="card prose">
+          <h1>Time is up</h1>
+          <p>
+            The task has ended: its time ran out. You built <strong>{built}</strong> of {session.goals.length} goal item
+            {session.goals.length === 1 ? '' : 's'}, and your work is saved.
+          </p>
+          <p>Next come a few short questions; after them you get your completion code for Prolific.</p>
+          <div className="actions">
+            <button type="button" className="btn btn-primary btn-large" onClick={() => setTimeUpSeen(true)} data-testid="time-up-continue">
+              Continue to the questions
+            </button>
+          </div>
+        </article>
+      </main>
+    );
+  }
 
   const submit = async (e: FormEvent) => {
     e.preventDefault();

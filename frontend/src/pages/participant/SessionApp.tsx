@@ -9,6 +9,7 @@ import { SessionContext, messageOf, type SessionContextValue } from './session';
 import { ConsentPage } from './ConsentPage';
 import { QuestionnairePage } from './QuestionnairePage';
 import { DonePage } from './DonePage';
+import { EndedPage } from './EndedPage';
 
 // The Blockly pages are loaded on demand, so the entry and consent pages open quickly.
 const InstructionsPage = lazy(() => import('./InstructionsPage'));
@@ -150,7 +151,7 @@ export function SessionApp({ token, experimentId, onNotFound, onAbandoned }: Pro
 }
 
 function Phase({ session }: { session: SessionView }) {
-  if (session.status === 'abandoned') return <LoadingPage label="Checking your session…" />;
+  if (session.status === 'abandoned') return <EndedPage session={session} />;
   if (session.phase === 'done' || session.status === 'completed') return <DonePage />;
   switch (session.phase) {
     case 'consent':

@@ -35,6 +35,8 @@ export function StudyPage() {
   const { experimentId = '' } = useParams();
   const [search] = useSearchParams();
   const ids = linkParams(search);
+  // An experimenter's preview link (`?pilot=TOKEN` from the console): the session exists already.
+  const pilot = search.get('pilot');
   const [entry, setEntry] = useState<Entry>({ kind: 'loading' });
   const waitingSince = useRef<number | null>(null);
   const pid = ids?.PROLIFIC_PID ?? '';
@@ -72,6 +74,10 @@ export function StudyPage() {
   // Always enter: the server answers the same PID with the same session (so a refresh
   // resumes), and a token stored in this browser for someone else can never be shown.
   useEffect(() => {
+    if (pilot && ID.test(experimentId)) {
+      setEntry({ kind: 'session', token: pilot });
+      return;
+    }
     if (!ids) {
       setEntry({ kind: 'invalid', reason: 'the link is missing PROLIFIC_PID, STUDY_ID or SESSION_ID' });
       return;
@@ -82,7 +88,7 @@ export function StudyPage() {
     }
     void doEnter();
     // eslint-disable-next-line react-hooks/exhaustive-deps
-  }, [experimentId, idKey]);
+  }, [experimentId, idKey, pilot]);
 
   // Waiting: try again every retry_after seconds.
   useEffect(() => {
@@ -114,19 +120,27 @@ export function StudyPage() {
       );
     case 'session':
       return (
-        <SessionApp
-          key={entry.token}
-          token={entry.token}
-          experimentId={experimentId}
-          onNotFound={() => {
-            storeToken(experimentId, pid, null);
-            setEntry({ kind: 'not_found' });
-          }}
-          onAbandoned={() => {
-            storeToken(experimentId, pid, null);
-            void doEnter(); // the server answers "expired" with the code to show
-          }}
-        />
+        <>
+          {pilot && (
+            <p className="pilot-banner" role="status" data-testid="pilot-banner">
+              Pilot preview: this session takes no place in the study and is left out of the data.
+            </p>
+          )}
+          <SessionApp
+            key={entry.token}
+            token={entry.token}
+            experimentId={experimentId}
+            onNotFound={() => {
+              storeToken(experimentId, pid, null);
+              setEntry({ kind: 'not_found' });
+            }}
+            onAbandoned={() => {
+              if (pilot) return; // a pilot's end is shown by SessionApp itself
+              storeToken(experimentId, pid, null);
+              void doEnter(); // the server answers "expired" with the code to show
+            }}
+          />
+        </>
       );
   }
 }
@@ -183,17 +197,32 @@ const CLOSED_TEXT: Record<'no_place' | 'expired', { title: string; body: string 
     body: 'Thank you for your interest. All places in this study are taken. Please return to Prolific with the code below so that you are paid for your time.',
   },
   expired: {
-    title: 'Your session has expired',
-    body: 'Your session ended after a long time without activity. Thank you for your time: please return to Prolific with the code below.',
+    title: 'Your session has ended',
+    body: 'Thank you for your time: please return to Prolific with the code below.',
   },
 };
 
+/** A draft or closed study: said so, and no code (nothing here is payable). */
+const NOT_OPEN = {
+  title: 'This study is not open',
+  body: 'Please go back to Prolific: this link does not take part in a study right now, so there is no completion code for it.',
+};
+
 function ClosedPage({ status, message, code, url }: { status: 'no_place' | 'expired'; message: string; code: string | null; url: string | null }) {
-  const text = CLOSED_TEXT[status];
+  const text = status === 'no_place' && !code ? NOT_OPEN : CLOSED_TEXT[status];
+  const said = message ? `${message.charAt(0).toUpperCase()}${message.slice(1)}.` : '';
   return (
-    <MessagePage title={text.title} tone="info" testId={status === 'expired' ? 'expired-page' : 'no-place-page'}>
-      <p>{text.body}</p>
-      {message && <p className="muted small">({message})</p>}
+    <MessagePage title={text.title} tone="info" testId={status === 'expired' ? 'expired-page' : code ? 'no-place-page' : 'not-open-page'}>
+      {status === 'expired' ? (
+        <p>
+          {said} {text.body}
+        </p>
+      ) : (
+        <>
+          <p>{text.body}</p>
+          {message && <p className="muted small">({message})</p>}
+        </>
+      )}
       <CompletionCode code={code} url={url} />
     </MessagePage>
   );

@@ -184,12 +184,22 @@ export function DpIntro() {
   );
 }
 
-export function DpPractice({ book }: { book: Record<string, string[]> }) {
+/** What a practice run or check came to, for the dataset (logged as `practice_run`). */
+export interface PracticeOutcome {
+  ok: boolean;
+  text: string;
+}
+
+export function DpPractice({ book, onOutcome }: { book: Record<string, string[]>; onOutcome?: (o: PracticeOutcome) => void }) {
   const ws = useRef<BlocklyWorkspaceHandle>(null);
   const recipe = practiceRecipe(book);
   const initial = useMemo(() => dpPracticeWorkspace(recipe), [recipe]);
-  const [result, setResult] = useState<{ ok: boolean; text: string; neutral?: boolean } | null>(null);
+  const [result, setShown] = useState<{ ok: boolean; text: string; neutral?: boolean } | null>(null);
   const [state, setState] = useState<CraftState>(EMPTY_STATE);
+  const setResult = (r: { ok: boolean; text: string; neutral?: boolean }) => {
+    setShown(r);
+    onOutcome?.({ ok: r.ok, text: r.text });
+  };
   const run = () => {
     const program = pickDpProgram(ws.current?.save(), ws.current?.selectedId());
     if (!program) return setResult({ ok: false, text: 'There is no program: drag a “define” block in.' });
@@ -287,14 +297,26 @@ function suggestLocally(hint: string): string | null {
   return [...CRAFTABLE_ITEMS].sort((a, b) => b.length - a.length).find((n) => text.includes(n)) ?? null;
 }
 
-export function SearchPractice({ book, mode }: { book: Record<string, string[]>; mode: Mode }) {
+export function SearchPractice({
+  book,
+  mode,
+  onOutcome,
+}: {
+  book: Record<string, string[]>;
+  mode: Mode;
+  onOutcome?: (o: PracticeOutcome) => void;
+}) {
   const ws = useRef<BlocklyWorkspaceHandle>(null);
   const recipe = practiceRecipe(book);
   const initial = useMemo<SerializedWorkspace>(
     () => ({ blocks: { languageVersion: 0, blocks: [{ type: BLOCK.search, x: 24, y: 24, fields: { GOAL: NONE, HINT: '' } }] } }),
     [],
   );
-  const [result, setResult] = useState<{ ok: boolean; text: string; hint?: string; goal?: string } | null>(null);
+  const [result, setShown] = useState<{ ok: boolean; text: string; hint?: string; goal?: string } | null>(null);
+  const setResult = (r: { ok: boolean; text: string; hint?: string; goal?: string }) => {
+    setShown(r);
+    onOutcome?.({ ok: r.ok, text: r.text });
+  };
   const check = () => {
     const p = pickSearchProblem(ws.current?.save(), ws.current?.selectedId());
     if (!p) return setResult({ ok: false, text: 'There is no search problem: drag one in from the left.' });

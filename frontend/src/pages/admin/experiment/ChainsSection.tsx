@@ -1,8 +1,10 @@
 // The chain grid, refreshed every 2 s, and the panel of the slot clicked in it (fail / reopen).
+import { useMemo } from 'react';
 import type { Grid, GridSlot } from '../../../client';
 import { Spinner } from '../../../components/MessagePage';
 import { ChainGrid, chainLabel } from '../../../components/admin/ChainGrid';
 import { SlotPanel } from '../../../components/admin/SlotPanel';
+import { flowAdminApi } from '../../../api/flow';
 import { useAdmin } from '../auth';
 import { findSlotById } from './slots';
 import { GRID_REFRESH_MS } from './useExperimentData';
@@ -29,7 +31,8 @@ interface Props {
 }
 
 export function ChainsSection({ grid, error, generations, age, live, onLive, selection, onSelect, onTimeline, onChanged }: Props) {
-  const { api, guard } = useAdmin();
+  const { api, guard, token } = useAdmin();
+  const repairPlan = useMemo(() => flowAdminApi(token).repairPlan, [token]);
   const chains = grid?.chains ?? [];
   const active = grid?.active ?? [];
   const selected = selection ? findSlotById(chains, selection.chainId, selection.slotId) : null;
@@ -38,7 +41,7 @@ export function ChainsSection({ grid, error, generations, age, live, onLive, sel
     try {
       await fn();
     } catch (err) {
-      throw new Error(guard(err));
+      throw new Error(guard(err), { cause: err });
     }
     onChanged();
   };
@@ -87,6 +90,7 @@ export function ChainsSection({ grid, error, generations, age, live, onLive, sel
           onEvents={(sid) => onTimeline(sid, `${chainLabel(selected.chain)} · generation ${selected.slot.generation} · session ${sid}`)}
           onFail={(slot) => act(() => api.failSlot(slot.id))}
           onReopen={(slot) => act(() => api.reopenSlot(slot.id))}
+          repairPlan={repairPlan}
           onClose={() => onSelect(null)}
         />
       )}

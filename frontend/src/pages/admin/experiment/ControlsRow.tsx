@@ -42,7 +42,7 @@ export function ControlsRow({ experiment, summary, hasBatches, onChanged }: Prop
           <summary>All settings</summary>
           <dl className="config-list" data-testid="config-list">
             {Object.entries(config)
-              .filter(([k]) => k !== 'questions')
+              .filter(([k]) => k !== 'questions' && k !== 'comprehension')
               .map(([k, v]) => (
                 <div key={k}>
                   <dt>{k}</dt>
@@ -52,6 +52,10 @@ export function ControlsRow({ experiment, summary, hasBatches, onChanged }: Prop
             <div>
               <dt>questions</dt>
               <dd>{(config.questions ?? []).map((q) => q.id).join(', ')}</dd>
+            </div>
+            <div>
+              <dt>comprehension</dt>
+              <dd>{(config.comprehension ?? []).map((q) => q.id).join(', ') || 'none'}</dd>
             </div>
           </dl>
         </details>

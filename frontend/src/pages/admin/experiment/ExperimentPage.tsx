@@ -11,6 +11,7 @@ import { ActiveSection } from './ActiveSection';
 import { ChainsSection, type Selection } from './ChainsSection';
 import { ControlsRow } from './ControlsRow';
 import { ResultsSection } from './ResultsSection';
+import { StudySetupSection } from './StudySetupSection';
 import { findSlot } from './slots';
 import { useExperimentData } from './useExperimentData';
 import { EventTimeline } from '../../../components/admin/EventTimeline';
@@ -88,6 +89,8 @@ export function ExperimentPage() {
       </div>
 
       <ControlsRow experiment={experiment} summary={summary.data ?? null} hasBatches={chains.length > 0} onChanged={refresh} />
+
+      <StudySetupSection experiment={experiment} hasBatches={chains.length > 0} onChanged={refresh} />
 
       <ChainsSection
         grid={grid.data ?? null}
