@@ -51,6 +51,30 @@ def test_simultaneous_dp_runs_all_count(client, database_url, experiment, partic
     assert _kinds(database_url, p.entry["session_id"]).count("dp_run") == N
 
 
+def test_goals_won_at_the_same_moment_all_count(
+    client, database_url, experiment, participant, fire
+):
+    """Each run builds a different goal: every goal won is scored (and so paid as a bonus)."""
+    p = participant(experiment(conditions=["dp"]), "goals1")
+    state = p.start_task()
+    goals = [g["item"] for g in state["goals"]]
+    assert len(goals) >= 2
+    calls = [
+        (
+            lambda g=g: p.post(
+                "/api/session/dp/run", {"program": dp_program(state["recipe_book"], g)}
+            )
+        )
+        for g in goals
+    ]
+    answers = fire(calls)
+    assert all(a.status_code == 200 for a in answers), [a.text for a in answers]
+    assert sorted(g for a in answers for g in a.json()["built"]) == sorted(goals)
+    after = p.state()
+    assert after["score"] == len(goals)
+    assert sorted(g["item"] for g in after["goals"] if g["built"]) == sorted(goals)
+
+
 def test_simultaneous_teaches_all_land_in_the_library(client, experiment, participant, fire):
     p = participant(experiment(conditions=["dp"]), "teach1")
     p.start_task()
