@@ -257,7 +257,7 @@ def test_export_writes_the_zip(study, run, tmp_path) -> None:
     out = tmp_path / "raw.zip"
     result = run(f"export {study.experiment_id} --out {out}")
     assert result.code == 0, result
-    assert result.out == f"wrote {out} (with Prolific IDs): 2 participants, 2 sessions, 16 events\n"
+    assert result.out == f"wrote {out} (with Prolific IDs): 2 participants, 2 sessions, 17 events\n"
     with zipfile.ZipFile(out) as zf:
         names = set(zf.namelist())
         participants = zf.read("participants.csv").decode()
@@ -277,7 +277,7 @@ def test_export_pseudonymised_leaves_no_prolific_id(study, run, tmp_path) -> Non
             text = zf.read(name).decode()
             assert not any(value in text for value in study.raw_ids), name
             assert not any(token in text for token in study.tokens), name
-            if name != "README.md":
+            if name not in ("README.md", "export.json"):  # both carry the export time
                 assert zf2.read(name).decode() == text, name  # stable pseudonyms
 
 

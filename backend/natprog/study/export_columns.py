@@ -9,7 +9,11 @@ from __future__ import annotations
 
 # Columns never exported. Tokens are credentials: with one, anyone could act as the
 # participant (and read their session) for as long as the server runs.
-EXCLUDED: dict[str, frozenset[str]] = {"sessions": frozenset({"token"})}
+EXCLUDED: dict[str, frozenset[str]] = {
+    "sessions": frozenset({"token"}),
+    # The secret Prolific signs its webhooks with: whoever has it can forge them.
+    "prolific_studies": frozenset({"hook_secret"}),
+}
 
 DESCRIPTIONS: dict[str, dict[str, str]] = {
     "experiments": {
@@ -94,8 +98,7 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
         "task_started_at": "When the task's timer started.",
         "task_ends_at": "When the task's timer ran (or would run) out.",
         "finished_at": "When the questionnaire was submitted and the session completed.",
-        "phase_started_at": "When the current (last) phase began; phase deadlines count "
-        "from it.",
+        "phase_started_at": "When the current (last) phase began; phase deadlines count from it.",
         "end_reason": "Why an abandoned session ended: declined (consent), timed_out (a phase "
         "deadline passed), lease (inactivity), screened_out (comprehension check), "
         "experimenter (slot failed), rejected (chain repair), prolific (returned/timed out "
@@ -104,6 +107,29 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
         "comprehension_passed": "Whether the comprehension check was passed.",
         "pilot": "An experimenter's pilot (preview) session; pilots appear only in an export "
         "made with include_pilot.",
+        # Analysis-ready measures, computed from the other tables at export time.
+        "goals_built": "Goals built (the length of `built`): the score the bonus is paid on.",
+        "bonus": "Bonus earned: bonus_per_goal × goals built for a completed (non-pilot) "
+        "session, else 0.",
+        "duration_seconds": "Seconds from getting the place to finishing (or, if not "
+        "finished, to the last request).",
+        "task_seconds": "Seconds spent in the task: from its start to the questionnaire (or "
+        "the end of its time, or the last request); empty if the task never started.",
+        "library_unique_start": "Unique successful entries in the chain's library when the "
+        "session began (the paper's library size: repeats of the same interaction count once; "
+        "`library_size_start` counts them all).",
+        "library_unique_end": "Unique successful entries passed on to the next generation: "
+        "the start's plus the session's own committed additions (an abandoned session passes "
+        "none on).",
+        "library_added": "Library entries the session added (whatever became of them).",
+        "dp_runs": "DP programs run (`dp_run` events, failed runs included).",
+        "dp_teaches": "DP macros taught successfully (`dp_teach` events with ok true).",
+        "refused_attempts": "Run or Teach presses the browser refused before asking the "
+        "server (`ui_run_refused`, `ui_teach_refused` events).",
+        "searches": "DS/NP searches submitted (`planner_jobs` rows).",
+        "searches_solved": "Searches that found a plan.",
+        "search_timeouts": "Searches that hit the solver's time limit.",
+        "search_cancels": "Searches cancelled (by the participant or by the end of the task).",
     },
     "events": {
         "__table__": "Events: every interaction, appended and never changed (payloads also in "
@@ -111,12 +137,17 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
         "id": "Event ID; increasing in the order events were recorded.",
         "experiment_id": "The experiment.",
         "session_id": "The session (`sessions.id`); empty for experiment-level events.",
-        "kind": "What happened: e.g. slot_leased, phase, dp_run, dp_teach, library_add, "
-        "job_submitted, job_finished, job_cancel_requested, ui_* (interface events), "
-        "questionnaire, session_completed, session_abandoned, entry_wait, entry_no_place.",
+        "kind": "What happened: e.g. slot_leased, phase, dp_run, dp_teach (a Teach: ok true "
+        "with the new entry's id, or ok false with the error), library_add, job_submitted, "
+        "job_finished, job_cancel_requested, ui_* (interface events, among them "
+        "ui_run_refused and ui_teach_refused: Run or Teach refused in the browser, with the "
+        "`reasons`), questionnaire, session_completed, session_abandoned, entry_wait, "
+        "entry_no_place.",
         "payload": "The event's details as JSON; depends on `kind`.",
         "server_time": "Server time of the event.",
         "session_time": "Seconds since the session's task started; empty before it started.",
+        "condition": "The session's condition (dp, ds, np); empty for experiment-level events.",
+        "generation": "The session's generation; empty for experiment-level events.",
     },
     "library_entries": {
         "__table__": "Library entries of the experiment's chains, in the system's own form.",
@@ -140,7 +171,10 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
         "goal": "The item to make.",
         "hint": "The participant's hint text.",
         "system": "ds or np.",
-        "proposer": "The planner's outer proposer: distance (hint similarity) or naive.",
+        "proposer": "The outer proposer this search actually used: distance (library hints "
+        "ranked by similarity to the hint) or naive. It is the experiment's `proposer`, "
+        "except naive when there was nothing to rank (an empty library) or the embedding "
+        "model was off, so it can differ from the configuration.",
         "cancel_requested": "Whether the participant (or the end of the task) asked to cancel.",
         "result": "What the search found, as JSON (actions and plan tree) when solved.",
         "error": "Why the job ended in error, if it did.",
@@ -148,5 +182,53 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
         "started_at": "When a worker started it.",
         "finished_at": "When it ended.",
         "seconds": "Search time reported by the worker, in seconds.",
+        "owner": "Who held the job: the API process of a local pool, the queue, or the RQ "
+        "worker running it.",
+        "heartbeat_at": "When the job's holder last said it was alive.",
+        "condition": "The session's condition (ds or np).",
+        "generation": "The session's generation.",
+    },
+    "prolific_studies": {
+        "__table__": "The Prolific study the experiment was published as (at most one row; "
+        "its webhook secret is not exported).",
+        "experiment_id": "The experiment.",
+        "study_id": "Prolific's study ID (pseudonymised in the personal-data-free export).",
+        "status": "Prolific's status of the study (UNPUBLISHED, ACTIVE, PAUSED, …) when last "
+        "synced.",
+        "places": "Places (total_available_places) as last set on Prolific.",
+        "subscription_id": "Prolific's ID of the webhook subscription reporting submissions.",
+        "hook_secret": "Not exported.",
+        "created_at": "When the study was published from here.",
+        "synced_at": "When the study was last synced with Prolific.",
+    },
+    "prolific_submissions": {
+        "__table__": "Prolific submissions (one participant's place there) as last seen, by "
+        "poll or webhook; ordered by when they were last updated.",
+        "id": "Prolific's submission ID, the SESSION_ID of the entry URL (pseudonymised in "
+        "the personal-data-free export).",
+        "experiment_id": "The experiment.",
+        "prolific_pid": "The participant's PROLIFIC_PID (pseudonymised in the "
+        "personal-data-free export).",
+        "status": "Prolific's status of the submission (ACTIVE, AWAITING REVIEW, APPROVED, "
+        "RETURNED, TIMED-OUT, …).",
+        "excluded": "Excluded by the experimenter: never approved.",
+        "approved_at": "When it was approved on Prolific from here.",
+        "updated_at": "When its status was last seen.",
+    },
+    "bonus_payments": {
+        "__table__": "Bonuses paid through Prolific: one row per session, recorded before "
+        "Prolific is asked, so a rerun after an interruption never pays twice.",
+        "id": "Payment ID (database key).",
+        "experiment_id": "The experiment.",
+        "session_id": "The session the bonus is for (`sessions.id`).",
+        "prolific_pid": "The participant's PROLIFIC_PID (pseudonymised in the "
+        "personal-data-free export).",
+        "amount_cents": "The bonus, in cents of `currency`.",
+        "currency": "The currency of the amount (ISO 4217).",
+        "status": "intended (recorded), created (Prolific holds the bulk bonus), paying, or paid.",
+        "bulk_id": "Prolific's ID of the bulk bonus this payment belongs to.",
+        "fees_cents": "Prolific's fees for the whole bulk bonus, in cents.",
+        "created_at": "When the payment was recorded.",
+        "paid_at": "When Prolific confirmed it paid.",
     },
 }

@@ -16,7 +16,7 @@ from sqlalchemy.orm import Session
 from natprog.db import Base, make_engine, session_factory
 from natprog.db.models import Event, Experiment
 from natprog.settings import get_settings
-from natprog.study import events, export
+from natprog.study import events
 from natprog.study.errors import NotFound
 from natprog.study.export import (
     MODELS,
@@ -29,6 +29,8 @@ from natprog.study.export import (
     write_export,
 )
 from natprog.study.export_columns import DESCRIPTIONS, EXCLUDED
+from natprog.study.export_scrub import REDACTED_TOKEN
+from natprog.study.export_tables import SESSION_JOINED, SESSION_MEASURES
 from tests.study.study_db import BONUS_PER_GOAL, OTHER, P1, P2, P3, Study, migrated_sqlite, populate
 
 SECRET = "server-secret"
@@ -36,7 +38,14 @@ FILES = {f"{m.__table__.name}.csv" for m in MODELS} | {
     "events.jsonl",
     "config.json",
     "bonus.csv",
+    "export.json",
     "README.md",
+}
+# Tables this study fills (it has nothing to do with Prolific's API).
+FILLED = {m.__table__.name for m in MODELS} - {
+    "prolific_studies",
+    "prolific_submissions",
+    "bonus_payments",
 }
 PSEUDONYM = re.compile(r"^P-[0-9a-f]{12}$")
 
@@ -84,9 +93,16 @@ def test_each_csv_has_the_models_columns_and_only_this_experiments_rows(raw, stu
     for model in MODELS:
         name = model.__table__.name
         reader = csv.reader(io.StringIO(raw[f"{name}.csv"]))
-        assert next(reader) == exported_columns(model)
+        header = next(reader)
+        assert header[: len(exported_columns(model))] == exported_columns(model)
+        extra = header[len(exported_columns(model)) :]
+        assert extra == list(SESSION_JOINED.get(name, ())) + (
+            [*SESSION_MEASURES, "q_difficulty", "q_strategy", "q_comments"]
+            if name == "sessions"
+            else []
+        )
         rows = table(raw, name)
-        assert rows, f"{name}.csv has no rows"
+        assert rows or name not in FILLED, f"{name}.csv has no rows"
         for row in rows:
             if "experiment_id" in row:
                 assert row["experiment_id"] == study.experiment_id, name
@@ -141,7 +157,7 @@ def test_events_jsonl_has_one_full_event_per_line(raw) -> None:
     from_csv = table(raw, "events")
     assert [e["id"] for e in parsed] == [int(e["id"]) for e in from_csv]
     for line, row in zip(parsed, from_csv, strict=True):
-        assert set(line) == set(exported_columns(Event))
+        assert set(line) == {*exported_columns(Event), "condition", "generation"}
         assert line["payload"] == json.loads(row["payload"])
         assert line["kind"] == row["kind"]
     leased = next(e for e in parsed if e["kind"] == "slot_leased")
@@ -171,6 +187,9 @@ def test_every_model_column_has_a_description() -> None:
     for model in MODELS:
         name = model.__table__.name
         columns = {c.name for c in model.__table__.columns}
+        columns |= set(SESSION_JOINED.get(name, ()))
+        if name == "sessions":
+            columns |= set(SESSION_MEASURES)
         described = set(DESCRIPTIONS[name]) - {"__table__"}
         assert columns - described == set(), f"{name}: columns without a description"
         assert described - columns == set(), f"{name}: descriptions of no column"
@@ -185,9 +204,12 @@ def test_the_readme_lists_every_exported_column_with_its_description(raw) -> Non
         name = model.__table__.name
         [section] = [s for s in sections if s.startswith(f"{name}.csv")]
         listed = re.findall(r"^\| `([a-z_]+)` \|", section, flags=re.M)
-        assert listed == exported_columns(model)
+        header = next(csv.reader(io.StringIO(raw[f"{name}.csv"])))
+        assert listed == header
         for column in listed:
-            assert DESCRIPTIONS[name][column] in section
+            if not column.startswith("q_"):
+                assert DESCRIPTIONS[name][column] in section
+    assert "Answer to question `difficulty`: How difficult" in readme
     assert "`token` column of `sessions` is left out" in readme
     assert "| `token` |" not in readme
 
@@ -212,7 +234,7 @@ def test_a_token_that_reached_a_payload_is_redacted(tmp_path) -> None:
         for pseudonymise in (False, True):
             files = unzip(export_zip(db, study.experiment_id, pseudonymise, secret=SECRET))
             assert not any(token in text for text in files.values())
-            assert f"token={export.REDACTED_TOKEN}" in files["events.jsonl"]
+            assert f"token={REDACTED_TOKEN}" in files["events.jsonl"]
     engine.dispose()
 
 
@@ -250,7 +272,7 @@ def test_pseudonyms_are_stable_across_exports_and_keyed(db, study, monkeypatch) 
         second = unzip(export_zip(db, study.experiment_id, pseudonymise=True))
     finally:
         get_settings.cache_clear()
-    for name in FILES - {"README.md"}:  # the README carries the export time
+    for name in FILES - {"README.md", "export.json"}:  # these carry the export time
         assert first[name] == second[name], name
     other_key = unzip(export_zip(db, study.experiment_id, pseudonymise=True, secret="other"))
     assert other_key["participants.csv"] != first["participants.csv"]
