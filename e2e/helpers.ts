@@ -29,9 +29,14 @@ export const test = base.extend<{ admin: APIRequestContext }>({
   page: async ({ page }, use) => {
     const problems: string[] = [];
     page.on('pageerror', (err) => problems.push(`pageerror: ${err.message}`));
+    // The server's Content-Security-Policy must fit the app: Chromium reports each violation
+    // on the console ("Refused to load/apply/execute … Content Security Policy …").
+    page.on('console', (msg) => {
+      if (/Content Security Policy/i.test(msg.text())) problems.push(`CSP: ${msg.text()}`);
+    });
     await stubProlific(page);
     await use(page);
-    // No uncaught exception in any page, ever (a blank screen starts with one).
+    // No uncaught exception and no CSP violation in any page, ever (a blank screen starts with one).
     expect(problems, problems.join('\n')).toEqual([]);
   },
 });

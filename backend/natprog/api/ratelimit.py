@@ -107,8 +107,7 @@ class Limits:
         wait = self.admin_failures.wait(client)
         if wait > 0:
             raise RateLimited(
-                f"too many wrong admin tokens from this address: try again in "
-                f"{math.ceil(wait)} s",
+                f"too many wrong admin tokens from this address: try again in {math.ceil(wait)} s",
                 wait,
             )
 

@@ -31,6 +31,6 @@ def test_pages_api_answers_and_errors_carry_the_headers(client) -> None:
 
 
 def test_the_docs_page_may_load_its_cdn_script_but_the_app_may_not() -> None:
-    assert "cdn.jsdelivr.net" not in APP_CSP and "'unsafe-inline'" not in APP_CSP.split(
-        "style-src"
-    )[0]
+    assert (
+        "cdn.jsdelivr.net" not in APP_CSP and "'unsafe-inline'" not in APP_CSP.split("style-src")[0]
+    )
