@@ -10,7 +10,7 @@ from fastapi import FastAPI
 from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 
-from natprog.api import errors
+from natprog.api import errors, metrics
 from natprog.api.db_health import DatabaseState
 from natprog.api.headers import SecurityHeaders
 from natprog.api.logs import scrub_access_log
@@ -50,6 +50,7 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     app.state.limits = Limits(settings)
     errors.install(app)
 
+    app.add_middleware(metrics.RequestMetrics)  # innermost: sees the route matched
     # Compress responses: the Blockly bundle is ~1 MB raw, ~0.3 MB gzipped.
     app.add_middleware(GZipMiddleware, minimum_size=1024)
     # Outermost of these: no route ever sees a body that is too big, not JSON, or not storable.
@@ -62,6 +63,7 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     app.include_router(flow.admin)
     app.include_router(prolific.admin)
     app.include_router(prolific.hooks)
+    app.include_router(metrics.router)
     _mount_frontend(app, settings.resolved_frontend_dir())
     return app
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
@@ -10,6 +11,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from natprog.cli.common import app, stdout
+from natprog.cli.logging_config import uvicorn_log_config
 
 if TYPE_CHECKING:
     from natprog.settings import Settings
@@ -132,7 +134,6 @@ def serve_command(
     """Start the study server (API and, when built, the web app)."""
     import uvicorn
 
-    from natprog.api.main import create_app
     from natprog.settings import get_settings
 
     settings = get_settings()
@@ -142,6 +143,12 @@ def serve_command(
             "SQLite takes one writer at a time and each process would run its own sweeps",
             param_hint="--processes",
         )
+    if processes > 1:
+        metrics_dir(settings.data_dir)  # before the app (and prometheus_client) is imported
+    from natprog.api.main import create_app
+
+    log_config = uvicorn_log_config(settings.log_format)
+    logs: dict = {"log_config": log_config} if log_config else {}
     if run_migrations:
         migrate(settings.database_url)
     if demo:
@@ -157,6 +164,7 @@ def serve_command(
             port=port,
             log_level="info",
             timeout_keep_alive=KEEP_ALIVE_SECONDS,
+            **logs,
         )
         return
     uvicorn.run(
@@ -165,7 +173,20 @@ def serve_command(
         port=port,
         log_level="info",
         timeout_keep_alive=KEEP_ALIVE_SECONDS,
+        **logs,
     )
+
+
+def metrics_dir(data_dir: Path) -> None:
+    """A fresh PROMETHEUS_MULTIPROC_DIR (unless one is set) for the API processes' request
+    metrics, so that a scrape of any of them adds up all of them, and a previous run's
+    samples are not counted again."""
+    if os.environ.get("PROMETHEUS_MULTIPROC_DIR"):
+        return
+    path = (data_dir / "prometheus").resolve()
+    shutil.rmtree(path, ignore_errors=True)
+    path.mkdir(parents=True)
+    os.environ["PROMETHEUS_MULTIPROC_DIR"] = str(path)
 
 
 @app.command("worker")

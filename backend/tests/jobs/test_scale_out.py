@@ -7,11 +7,13 @@ The API processes are real `natprog serve` subprocesses on ports of their own; t
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections import Counter
 from collections.abc import Iterator
@@ -25,6 +27,7 @@ from natprog.db.models import StudySession
 from natprog.jobs.rq_runner import RqRunner
 from natprog.study import job_holders
 from tests.concurrency.conftest import overlap
+from tests.deploy.test_observability import sample
 from tests.jobs.conftest import long
 from tests.jobs.rq_fixtures import BACKEND, Workers, queued_row, redis_db, wait_status
 from tests.jobs.test_orphans import orphan
@@ -44,19 +47,20 @@ class Api:
 
     def __init__(self, env: dict[str, str], *args: str) -> None:
         self.port = free_port()
+        self.log = tempfile.TemporaryFile()  # noqa: SIM115 -- lives as long as the server
         self.url = f"http://127.0.0.1:{self.port}"
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "natprog.cli", "serve", "--port", str(self.port), *args],
             cwd=BACKEND,
             env=os.environ | env,
             stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
+            stderr=self.log,  # a file, not a pipe: a full pipe would block the server
             start_new_session=True,
         )
         self.client = httpx.Client(base_url=self.url, timeout=30)
         deadline = time.monotonic() + 60
         while True:
-            assert self.proc.poll() is None, self.proc.stderr.read().decode()[-2000:]
+            assert self.proc.poll() is None, self.logs()[-2000:]
             try:
                 if self.client.get("/api/health").status_code == 200:
                     return
@@ -64,6 +68,10 @@ class Api:
                 pass
             assert time.monotonic() < deadline, "the API process did not start"
             time.sleep(0.2)
+
+    def logs(self) -> str:
+        self.log.seek(0)
+        return self.log.read().decode()
 
     def kill(self) -> None:
         os.killpg(self.proc.pid, signal.SIGKILL)
@@ -209,15 +217,33 @@ def test_one_api_process_killed_loses_nothing(cluster, env, pg_url) -> None:
     cluster[0] = Api(env)  # for any later test
 
 
-def test_serve_with_several_processes(env) -> None:
-    api = Api(env, "--processes", "2")
+def test_serve_with_several_processes(cluster, env, tmp_path) -> None:
+    """`serve --processes 2`: both answer; /metrics adds up the requests of both (whichever
+    answers the scrape) and counts the queue's workers; logs are JSON lines."""
+    api = Api(
+        env | {"NATPROG_DATA_DIR": str(tmp_path), "NATPROG_LOG_FORMAT": "json"}, "--processes", "2"
+    )
     try:
-        pids = set()
         for _ in range(20):
-            pids.add(api.client.get("/api/health").status_code)
-        assert pids == {200}
+            assert api.client.get("/api/health").status_code == 200
+        counts = set()
+        for _ in range(6):  # several scrapes: they reach both processes
+            text = api.client.get("/metrics", headers=ADMIN).text
+            counts.add(
+                sample(
+                    text,
+                    "natprog_http_request_duration_seconds_count",
+                    route="/api/health",
+                    status="2xx",
+                )
+            )
+            assert sample(text, "natprog_workers") == 2
+        # the startup probes of Api() count too: at least the 20 sent here, every scrape
+        assert len(counts) == 1 and counts.pop() >= 20
     finally:
         api.stop()
+    lines = [line for line in api.logs().splitlines() if line.strip()]
+    assert lines and all(json.loads(line)["level"] for line in lines), lines[:5]
 
 
 def test_several_processes_are_refused_on_sqlite(tmp_path) -> None:

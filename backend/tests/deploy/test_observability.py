@@ -1,0 +1,64 @@
+"""`GET /metrics` (Prometheus) and JSON logs, on the real app."""
+
+from __future__ import annotations
+
+import json
+import logging
+import logging.config
+import re
+
+from fastapi.testclient import TestClient
+
+from natprog.api.main import create_app
+from natprog.cli.logging_config import uvicorn_log_config
+from tests.api.conftest import ADMIN, make_settings
+from tests.dbs import fresh_database
+
+
+def sample(text: str, name: str, **labels: str) -> float | None:
+    """The value of one sample in Prometheus text format, or None."""
+    for line in text.splitlines():
+        if not line.startswith(name + ("{" if labels else " ")) and line.split(" ")[0] != name:
+            continue
+        found = dict(re.findall(r'(\w+)="([^"]*)"', line.split(" ")[0]))
+        if all(found.get(k) == v for k, v in labels.items()):
+            return float(line.rsplit(" ", 1)[1])
+    return None
+
+
+def test_metrics_report_requests_by_route_and_the_study_state(tmp_path) -> None:
+    url = next(fresh_database("sqlite", tmp_path))
+    with TestClient(create_app(make_settings(url))) as client:
+        for _ in range(3):
+            assert client.get("/api/health").status_code == 200
+        assert client.get("/api/session/jobs/nope").status_code == 401
+        assert client.get("/metrics").status_code == 401  # the admin token is required
+        response = client.get("/metrics", headers=ADMIN)
+        assert response.status_code == 200
+        assert response.headers["content-type"].startswith("text/plain")
+        text = response.text
+    count = "natprog_http_request_duration_seconds_count"
+    assert sample(text, count, method="GET", route="/api/health", status="2xx") == 3
+    # By route template, not by path: every job id counts under one route.
+    assert sample(text, count, route="/api/session/jobs/{job_id}", status="4xx") == 1
+    assert sample(text, "natprog_workers") == 2  # the local pool's
+    assert sample(text, "natprog_queue_depth") == 0
+    assert sample(text, "natprog_running_searches") == 0
+
+
+def test_json_logs_are_one_object_per_line(capsys) -> None:
+    config = uvicorn_log_config("json")
+    assert config is not None and uvicorn_log_config("text") is None
+    logging.config.dictConfig(config)
+    try:
+        logging.getLogger("natprog.test").warning("a search was lost: %s", "abc")
+        try:
+            raise ValueError("boom")
+        except ValueError:
+            logging.getLogger("uvicorn.error").exception("failed")
+    finally:
+        logging.config.dictConfig({"version": 1, "disable_existing_loggers": False})
+    lines = [json.loads(line) for line in capsys.readouterr().err.splitlines()]
+    assert lines[0]["message"] == "a search was lost: abc" and lines[0]["level"] == "WARNING"
+    assert lines[0]["logger"] == "natprog.test" and "time" in lines[0]
+    assert "ValueError: boom" in lines[1]["exception"]
