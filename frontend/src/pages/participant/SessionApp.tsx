@@ -38,8 +38,12 @@ export function SessionApp({ token, experimentId, onNotFound, onAbandoned }: Pro
     if (view.status === 'abandoned') handlers.current.onAbandoned();
   }, []);
 
+  // Set below, once `refresh` exists: a 409 "expired" means the session ended meanwhile (a
+  // deadline passed, or the experimenter ended it), so the page of its end is shown.
+  const onExpired = useRef<() => void>(() => undefined);
   const problem = useCallback((err: unknown): string => {
     if (err instanceof ApiError && err.status === 401) handlers.current.onNotFound();
+    if (err instanceof ApiError && err.status === 409 && (err.body as { code?: string } | undefined)?.code === 'expired') onExpired.current();
     return messageOf(err);
   }, []);
 
@@ -54,6 +58,8 @@ export function SessionApp({ token, experimentId, onNotFound, onAbandoned }: Pro
       return null;
     }
   }, [api, setSession, problem]);
+
+  onExpired.current = () => void refresh();
 
   const log = useCallback(
     (kind: UiEventKind, payload: Record<string, unknown> = {}) => {
