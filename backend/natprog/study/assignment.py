@@ -1,7 +1,8 @@
 """Assigning Prolific participants to slots, atomically.
 
 Every entry into an experiment takes a lock on the experiment's row (Postgres: SELECT … FOR
-UPDATE; SQLite: the database write lock that every transaction takes up front), so two
+NO KEY UPDATE, which other entries and status changes wait for but inserts of rows that point
+at the experiment do not; SQLite: the write lock every transaction takes up front), so two
 participants entering at once can never lease the same slot, and a PID is checked and
 inserted under the same lock, so it can never take part twice.
 """
@@ -59,7 +60,7 @@ def _check_id(name: str, value: str) -> str:
 
 def _lock_experiment(db: Session, experiment_id: str) -> Experiment:
     experiment = db.scalars(
-        select(Experiment).where(Experiment.id == experiment_id).with_for_update()
+        select(Experiment).where(Experiment.id == experiment_id).with_for_update(key_share=True)
     ).first()
     if experiment is None:
         raise NotFound(f"no experiment {experiment_id!r}")

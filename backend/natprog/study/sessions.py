@@ -64,16 +64,20 @@ def lock(db: Session, token: str | None) -> StudySession:
 
     Every write to a session starts here, so two writes to one session (two tabs, a double
     click, a job finishing, the sweeper) run one after the other, each on what the other
-    committed: Postgres holds the row (SELECT … FOR UPDATE) until the commit; SQLite's write
-    transactions begin IMMEDIATE, so the whole database is the lock. The lock ends at the
-    first commit; a function that commits and then writes again must lock again.
+    committed: Postgres holds the row (SELECT … FOR NO KEY UPDATE) until the commit; SQLite's
+    write transactions begin IMMEDIATE, so the whole database is the lock. The lock ends at
+    the first commit; a function that commits and then writes again must lock again.
+
+    NO KEY UPDATE, not UPDATE: rows that point at the session (a finished job's event) are
+    inserted by others meanwhile, and their foreign-key checks take KEY SHARE on this row,
+    which FOR UPDATE would block (and, with a job row locked the other way round, deadlock).
     """
     if not token:
         raise Unauthorized("missing participant token")
     session = db.scalars(
         select(StudySession)
         .where(StudySession.token == token)
-        .with_for_update()
+        .with_for_update(key_share=True)
         .execution_options(populate_existing=True)
     ).first()
     if session is None:
@@ -89,7 +93,7 @@ def lock_id(db: Session, session_id: int | None) -> StudySession | None:
     return db.scalars(
         select(StudySession)
         .where(StudySession.id == session_id)
-        .with_for_update()
+        .with_for_update(key_share=True)
         .execution_options(populate_existing=True)
     ).first()
 
