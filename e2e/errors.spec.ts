@@ -53,12 +53,13 @@ test('an unknown experiment and an unknown page get clear pages', async ({ page 
   expect(await api.json()).toEqual({ detail: 'no API route /api/no-such-route' });
 });
 
-test('a study that is not open, or full, tells the participant and gives the no-place code', async ({ page, browser, admin }, info) => {
+test('a study that is not open says so without a code; a full one gives the no-place code', async ({ page, browser, admin }, info) => {
   const draft = await createExperiment(admin, { name: 'e2e draft', conditions: ['np'], generations: 1, no_place_code: 'E2EDRAFTNP' }, 0);
   await page.goto(studyLink(draft.id, participant('draft')));
-  await expectClearPage(page, 'no-place-page', 'There is no place for you in this study');
-  await expect(page.getByTestId('completion-code')).toHaveText('E2EDRAFTNP');
-  await expect(page.getByTestId('no-place-page')).toContainText('not taking participants');
+  // a draft (or closed) study has nothing payable: no code (issue 10)
+  await expectClearPage(page, 'not-open-page', 'This study is not open');
+  await expect(page.getByTestId('completion-code')).toHaveCount(0);
+  await expect(page.getByTestId('not-open-page')).toContainText('has not opened yet');
   await shot(page, info, 'not-open');
 
   // One chain of one generation: while it is leased the next participant waits; once it is
