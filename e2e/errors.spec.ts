@@ -92,7 +92,8 @@ test('a session the experimenter failed shows the expired page with the no-place
   expect(slot.status).toBe('leased');
   expect((await admin.post(`/api/admin/slots/${slot.id}/fail`)).ok()).toBeTruthy();
   await page.reload();
-  await expectClearPage(page, 'expired-page', 'Your session has expired');
+  await expectClearPage(page, 'expired-page', 'Your session has ended');
+  await expect(page.getByTestId('expired-page')).toContainText('The experimenter ended this session');
   await expect(page.getByTestId('completion-code')).toHaveText('E2EEXPIRED');
   await shot(page, info, 'expired');
 });
