@@ -63,4 +63,3 @@ class ParticipantLink(BaseModel):
     base_url: str
     source: str = Field(description="NATPROG_PUBLIC_URL, or the address the server serves on.")
     warning: str | None
-
