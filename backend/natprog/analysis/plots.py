@@ -11,6 +11,7 @@ matplotlib.use("Agg")  # files only: no display on servers and CI
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.colors import to_hex
 
 from natprog.analysis.bootstrap import summarise
 
@@ -18,7 +19,9 @@ COLOURS = {"dp": "#7f7f7f", "ds": "#1f77b4", "np": "#d62728"}
 
 
 def _colour(condition: str, i: int) -> str:
-    return COLOURS.get(condition, plt.get_cmap("tab10")(i % 10))
+    if condition in COLOURS:
+        return COLOURS[condition]
+    return to_hex(plt.get_cmap("tab10")(i % 10))
 
 
 def _generation_panel(ax, sessions: pd.DataFrame, jitter_seed: int = 0) -> None:

@@ -278,9 +278,10 @@ def list_command(as_json: JsonOpt = False) -> None:
     from sqlalchemy import func, select
 
     from natprog.db.models import Batch, Experiment, StudySession
+    from natprog.study.states import SessionStatus
 
     with database(read_only=True) as db:
-        rows = []
+        rows: list[dict[str, Any]] = []
         for experiment in db.scalars(select(Experiment).order_by(Experiment.created_at)):
             batches = db.scalar(
                 select(func.count(Batch.id)).where(Batch.experiment_id == experiment.id)
@@ -299,7 +300,10 @@ def list_command(as_json: JsonOpt = False) -> None:
                     "status": experiment.status,
                     "created_at": experiment.created_at.isoformat(),
                     "batches": batches or 0,
-                    "sessions": {s: sessions.get(s, 0) for s in ("active", "completed")},
+                    "sessions": {
+                        s.value: sessions.get(s, 0)
+                        for s in (SessionStatus.ACTIVE, SessionStatus.COMPLETED)
+                    },
                 }
             )
     if as_json:

@@ -8,7 +8,7 @@ nothing here imports it at module level: `load_model()` does, inside the functio
 from __future__ import annotations
 
 import os
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -46,6 +46,8 @@ def load_model(device: str = "cpu") -> Encoder:
         raise ModelUnavailable(f"the {MODEL_NAME} model is not installed: {err}") from None
     path = get_model_path()
     try:
-        return SentenceTransformer(str(path), device=device)
+        # SentenceTransformer.encode is overloaded far beyond what Encoder names; the
+        # embedder calls only the part Encoder declares.
+        return cast(Encoder, SentenceTransformer(str(path), device=device))
     except (OSError, ValueError) as err:
         raise ModelUnavailable(f"cannot load the {MODEL_NAME} model from {path}: {err}") from None
