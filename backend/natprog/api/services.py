@@ -147,10 +147,6 @@ class Services:
                     job_holders.beat(db, self.runner.holder, self.runner.active())
             except Exception:  # e.g. Redis down: its queued jobs then end as lost
                 log.exception("job heartbeat failed")
-
-    def _watch_loop(self) -> None:
-        """Relay cancel requests made through any API process, and time running out, to the
-        runner."""
             if not self.leader.held():
                 continue
             try:
@@ -160,6 +156,10 @@ class Services:
                     log.warning("marked %d jobs of stopped processes as lost", n)
             except Exception:
                 log.exception("lost-job sweep failed")
+
+    def _watch_loop(self) -> None:
+        """Relay cancel requests made through any API process, and time running out, to the
+        runner."""
         while not self._stop.wait(WATCH_SECONDS):
             active = self.runner.active()
             if not active:
