@@ -10,6 +10,8 @@ import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from natprog.cli.common import app, stdout
+from natprog.planning.proposers import available as available_proposers
+from natprog.planning.proposers import names as proposer_names
 
 PAPER_RS = (0.0, 0.25, 0.5)
 
@@ -58,7 +60,10 @@ def simulate_command(
     generations: Annotated[int, typer.Option("--generations", help="Generations per chain.")] = 20,
     systems: Annotated[str, typer.Option("--systems", help="Systems, comma separated.")] = "ds,np",
     proposer: Annotated[
-        str, typer.Option("--proposer", help="Outer proposer(s): distance, naive, or both.")
+        str,
+        typer.Option(
+            "--proposer", help=f"Outer proposer(s), comma separated: {', '.join(proposer_names())}."
+        ),
     ] = "distance",
     workers: Annotated[int, typer.Option("--workers", help="Worker processes.")] = 2,
     seed: Annotated[int, typer.Option("--seed", help="Base seed of the generations.")] = 0,
@@ -101,14 +106,14 @@ def simulate_command(
         main = Design(PAPER_RS, 5, 20, ("ds", "np"), ("distance",), seed, config)
         # The paper's propose experiment: NP, 5 batches, 10 generations, r = 0.5, 20 s limit.
         propose = Design(
-            (0.5,), 5, 10, ("np",), ("naive", "distance"), seed,
+            (0.5,), 5, 10, ("np",), available_proposers(), seed,
             SessionConfig(**{**config.__dict__, "solver_timeout": 20.0}),
         )  # fmt: skip
         for sub in ("main", "propose"):
             check_writable(out / sub)
         t0 = time.perf_counter()
         _run(main, workers, out / "main", "DS vs NP")
-        _run(propose, workers, out / "propose", "naive vs distance")
+        _run(propose, workers, out / "propose", " vs ".join(available_proposers()))
         stdout().print(f"paper design done in {time.perf_counter() - t0:.1f} s")
         return
     design = Design(

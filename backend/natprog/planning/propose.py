@@ -1,7 +1,9 @@
-"""The two proposers of the paper's appendix.
+"""The proposers of the paper's appendix.
 
-Outer propose (top level only) ranks library entries by recency (`naive`) or by hint
-similarity plus recency (`distance`) and keeps the best K as the beam, followed by the
+Outer propose (top level only) ranks library entries with a registered proposer
+(`natprog.planning.proposers`: recency for `naive`, hint similarity plus recency for
+`distance`, the same plus LLM-proposed decompositions for `distance+llm`) and keeps the best
+K as the beam, followed by the
 primitives; the search enumerates sequences over that beam. Inner propose (NP sub-problems)
 ranks the known decompositions of a goal by 0.8·recency + 0.2·frequency.
 
@@ -12,14 +14,14 @@ hint text to score, so this package never imports a model.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Literal
 
 from natprog.craftlite import PLANNER_ACTIONS
+from natprog.planning.proposers import get, linear, names
 from natprog.systems import Call, DSLibrary, NPLibrary, SubProblem
 from natprog.systems.np import Candidate
 
-Proposer = Literal["naive", "distance"]
-PROPOSERS: tuple[str, ...] = ("naive", "distance")
+# Every registered outer proposer (`natprog.planning.proposers`).
+PROPOSERS: tuple[str, ...] = names()
 BEAM_SIZE = 12
 RECENCY_WEIGHT = 0.8
 FREQUENCY_WEIGHT = 0.2
@@ -27,9 +29,7 @@ FREQUENCY_WEIGHT = 0.2
 BeamElement = int | Call | SubProblem
 
 
-def _linear(n: int) -> list[float]:
-    """0 for the first (oldest) of n, 1 for the last (newest), evenly spaced."""
-    return [1.0] * n if n == 1 else [i / (n - 1) for i in range(n)]
+_linear = linear
 
 
 def rank_entries(
@@ -39,16 +39,7 @@ def rank_entries(
     similarity: Mapping[str, float] | None = None,
 ) -> list[int]:
     """Indices of library entries (given by their hints, oldest first), best first."""
-    if proposer not in PROPOSERS:
-        raise ValueError(f"unknown proposer {proposer!r} (proposers are naive, distance)")
-    recency = _linear(len(hints))
-    if proposer == "distance":
-        sim = similarity or {}
-        scores = [sim.get(h, 0.0) + rec for h, rec in zip(hints, recency, strict=True)]
-    else:
-        scores = recency
-    # Best score first; among equal scores the newer entry first.
-    return sorted(range(len(hints)), key=lambda i: (-scores[i], -i))
+    return get(proposer).rank(hints, query_hint, similarity)
 
 
 def outer_beam(

@@ -27,6 +27,7 @@ from natprog.craftlite import Failure, RecipeBook, State, apply, item_id, requir
 from natprog.craftlite.items import N_ITEMS, RAW_IDS
 from natprog.planning.budget import Budget, Stop
 from natprog.planning.propose import BEAM_SIZE, BeamElement, inner_propose, outer_beam
+from natprog.planning.proposers import get as get_proposer
 from natprog.planning.result import PlanResult
 from natprog.systems import Call, DSLibrary, NPLibrary, PlanNode, SubProblem, check_hint
 
@@ -216,6 +217,24 @@ class Search:
                 return root_tree(goal, hint, steps)
         return None
 
+    def try_sequence(
+        self, goal: str, hint: str, start: State, sequence: list[BeamElement]
+    ) -> PlanNode | None:
+        """The first plan that follows `sequence` (a proposed top-level decomposition)."""
+        g = item_id(goal)
+        frontier: dict[State, _Path] = {start: None}
+        for element in sequence:
+            nxt: dict[State, _Path] = {}
+            for state, path in frontier.items():
+                for end, realised in self._apply(element, state, goal):
+                    if end not in nxt:
+                        nxt[end] = (path, realised)
+            frontier = nxt
+        for end, path in frontier.items():
+            if end.counts[g] > start.counts[g]:
+                return root_tree(goal, hint, _unwind(path))
+        return None
+
     def _dfs(self, frontier: dict[State, _Path], left: int) -> list[Realised] | None:
         """The first plan of exactly `left` more beam elements from the states of `frontier`.
 
@@ -325,10 +344,26 @@ def solve(
     # cyclic garbage collector only adds pauses — up to 0.4 s at a million live objects —
     # that delay the reaction to a cancel or a deadline. It is paused for the search; the
     # memo tables are freed by reference counting when `search` goes.
+    seeds: list[list] = []
+    stats: dict = {"beam": len(beam), "library_size": len(library)}
+    plugin = get_proposer(proposer)
+    if isinstance(library, NPLibrary):
+        # A proposer's own decompositions (the LLM's), asked within the search's time.
+        seeds = plugin.seed_plans(library, goal, hint, timeout)
+        stats["seed_plans"] = len(seeds)
+        if hasattr(plugin, "last_status"):
+            stats["llm"] = plugin.last_status
     collecting = gc.isenabled()
     gc.disable()
     try:
-        tree = search.top_level(goal, hint, state, beam, max_len)
+        tree = None
+        for i, seq in enumerate(seeds):
+            tree = search.try_sequence(goal, hint, state, seq)
+            if tree is not None:
+                stats["seed_plan_used"] = i
+                break
+        if tree is None:
+            tree = search.top_level(goal, hint, state, beam, max_len)
         status = "solved" if tree is not None else "failed"
     except Stop as stop:
         tree, status = None, stop.status
@@ -342,5 +377,5 @@ def solve(
         expansions=budget.expansions,
         seconds=budget.seconds,  # from the budget's start: the same clock as the deadline
         proposer=proposer,
-        stats={"beam": len(beam), "library_size": len(library)},
+        stats=stats,
     )

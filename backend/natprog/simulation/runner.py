@@ -19,6 +19,7 @@ import pandas as pd
 
 from natprog.analysis import summarise
 from natprog.analysis.plots import generation_figure
+from natprog.planning.proposers import get as get_proposer
 from natprog.simulation.design import (
     SESSION_COLUMNS,
     SYSTEMS,
@@ -56,8 +57,7 @@ class Design:
         if not self.systems:
             raise ValueError("give at least one system")
         for p in self.proposers:
-            if p not in ("naive", "distance"):
-                raise ValueError(f"unknown proposer {p!r} (proposers are naive, distance)")
+            get_proposer(p)  # a ValueError naming the registered proposers
 
     def chains(self) -> list[ChainSpec]:
         return [
@@ -92,7 +92,8 @@ def run_design(
     on_progress: Callable[[int], None] | None = None,
 ) -> list[dict]:
     """Every session of the design, sorted by (r, batch, system, proposer, generation)."""
-    table = similarity_table() if "distance" in design.proposers else None
+    needs = any(get_proposer(p).needs_similarity for p in design.proposers)
+    table = similarity_table() if needs else None
     chains = design.chains()
     rows: list[dict] = []
     if workers <= 1:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from natprog.craftlite import RAW, Context, hint_for, run
+from natprog.planning.proposers import get as get_proposer
 from natprog.planning.search import MAX_LEN, solve
 from natprog.systems import DSLibrary, NPLibrary, unique_size
 
@@ -84,7 +85,7 @@ class SimulatedSession:
         hint = hint_for(self.ctx.book, item)
         timeout = min(cfg.solver_timeout, self.time_left)
         similarity = None
-        if cfg.proposer == "distance" and self.similarity is not None:
+        if get_proposer(cfg.proposer).needs_similarity and self.similarity is not None:
             similarity = self.similarity(hint, [e.hint for e in self.library.entries])
         if cfg.mode == "deterministic":
             budget = max(1, int(timeout / cfg.seconds_per_expansion))
