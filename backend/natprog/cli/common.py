@@ -22,6 +22,8 @@ from natprog.craftlite import (
     State,
     action_name,
 )
+from natprog.planning.proposers import get as get_proposer
+from natprog.planning.proposers import names as proposer_names
 from natprog.systems import (
     DPLibrary,
     DSLibrary,
@@ -41,9 +43,8 @@ class SystemName(StrEnum):
     ds = "ds"
 
 
-class ProposerName(StrEnum):
-    naive = "naive"
-    distance = "distance"
+# The registered proposers (natprog.planning.proposers), as the CLI's choices.
+ProposerName = StrEnum("ProposerName", {name: name for name in proposer_names()})  # type: ignore[misc]
 
 
 app = typer.Typer(
@@ -130,7 +131,7 @@ def hint_similarity(
     library: DSLibrary | NPLibrary, hint: str, proposer: ProposerName, console: Console
 ) -> dict[str, float] | None:
     """Hint similarities for the distance proposer, loading the model only if it is needed."""
-    if proposer is not ProposerName.distance or not library.entries:
+    if not get_proposer(proposer.value).needs_similarity or not library.entries:
         return None
     # Imported here: `natprog context` or a naive search must not pay for numpy and the model.
     from natprog.embeddings import default_embedder, library_similarity

@@ -132,7 +132,8 @@ class ExperimentConfig(BaseModel):
     goals_per_generation: int = Field(default=6, ge=1, le=len(LEAF_ITEMS))
     bonus_per_goal: float = Field(default=0.40, ge=0, le=100)
     base_seed: int = Field(default=0, ge=0, le=1_000_000)
-    proposer: Literal["distance", "naive"] = "distance"
+    # One of the registered proposers (natprog.planning.proposers).
+    proposer: str = "distance"
     max_len: int = Field(default=5, ge=1, le=8)
     # Resource caps (natprog.study.limits): what one participant and one chain may add to a
     # library, so that a session's view and a teach stay fast however a participant behaves.
@@ -172,6 +173,14 @@ class ExperimentConfig(BaseModel):
     prolific_reward: float = Field(default=2.00, gt=0, le=500)
     prolific_estimated_minutes: int = Field(default=20, ge=1, le=24 * 60)
     auto_approve: bool = False
+
+    @field_validator("proposer")
+    @classmethod
+    def _registered(cls, value: str) -> str:
+        from natprog.planning.proposers import get
+
+        get(value)  # a ValueError naming the registered proposers
+        return value
 
     @field_validator("conditions")
     @classmethod

@@ -19,6 +19,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from natprog.craftlite import ExecutionError, State, parse_action, require_craftable, run
 from natprog.db.models import PlannerJob, StudySession, utcnow
 from natprog.jobs import JobOutcome, JobRunner, PlanRequest, RunnerUnavailable
+from natprog.planning.proposers import get as get_proposer
 from natprog.study import events, job_holders, library_store
 from natprog.study.errors import Conflict, Invalid, NotFound, Unavailable
 from natprog.study.sessions import (
@@ -63,7 +64,8 @@ def submit(
     library, _ = library_store.library_for(db, session)
     assert isinstance(library, DSLibrary | NPLibrary)
     scores = None
-    if config.proposer == "distance" and similarity is not None and library.entries:
+    needs_similarity = get_proposer(config.proposer).needs_similarity
+    if needs_similarity and similarity is not None and library.entries:
         scores = dict(similarity(hint, [e.hint for e in library.entries]))
     touch(session)
     session.submissions += 1
@@ -75,7 +77,7 @@ def submit(
         goal=goal,
         hint=hint,
         system=session.condition,
-        proposer=config.proposer if scores is not None or config.proposer == "naive" else "naive",
+        proposer=config.proposer if scores is not None or not needs_similarity else "naive",
         created_at=utcnow(),
         owner=getattr(runner, "holder", None),
         heartbeat_at=utcnow(),
@@ -161,6 +163,10 @@ def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -
         db.commit()
         if runner.cancel(job.id):
             db.refresh(job)  # a runner may finish a queued job at once (in its own session)
+        if job.status == "queued":
+            # Not started yet: finished here at once. No worker can take it any more (a claim
+            # needs it queued and not cancelled; exactly one of the two updates wins).
+            job_holders.finish(db, job, "cancelled", None, only=("queued",))
     if job_holders.is_orphan(job, job_holders.STALE):
         job_holders.finish(
             db, job, JobStatus.CANCELLED, "cancelled: the process running it had stopped"
