@@ -1,0 +1,121 @@
+"""Schemathesis against the real server (issue 8): every operation of the OpenAPI, fed
+generated valid and invalid input, without a token, as the experimenter and as a
+participant in a live session. No answer may be a server error, and every status code
+must be one the schema documents. About two minutes in all, with a fixed seed.
+
+The server runs with the admin-failure and event rate limits lifted: fuzzing sends
+thousands of wrong tokens and events from one address, and a 429 would only hide the
+operations behind it (the limits have tests of their own in test_limits.py).
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+
+ADMIN_TOKEN = "fuzz-admin"
+CHECKS = "not_a_server_error,status_code_conformance"
+BUDGET = {"none": 25, "admin": 45, "participant": 45}  # seconds of fuzzing per identity
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def live_server(tmp_path_factory) -> Iterator[str]:
+    tmp = tmp_path_factory.mktemp("fuzz")
+    port = _free_port()
+    env = {
+        **os.environ,
+        "DATABASE_URL": f"sqlite:///{tmp / 'natprog.db'}",
+        "NATPROG_DATA_DIR": str(tmp),
+        "NATPROG_EMBEDDINGS": "0",
+        "NATPROG_WORKERS": "1",
+        "NATPROG_ADMIN_TOKEN": ADMIN_TOKEN,
+        "NATPROG_ADMIN_FAILURES": "1000000",
+        "NATPROG_EVENT_BURST": "1000000",
+        "NATPROG_EVENT_BURST_BYTES": "1000000000",
+    }
+    log = (tmp / "server.log").open("w")
+    natprog = Path(sys.executable).with_name("natprog")
+    server = subprocess.Popen(
+        [str(natprog), "serve", "--migrate", "--port", str(port)],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        env=env,
+    )
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(f"{base}/api/health", timeout=2).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            assert server.poll() is None and time.monotonic() < deadline, "server did not start"
+            time.sleep(0.2)
+        yield base
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+        log.close()
+
+
+def _participant_token(base: str) -> str:
+    """A participant in a live DP session, so the participant operations do real work."""
+    admin = {"Authorization": f"Bearer {ADMIN_TOKEN}"}
+    body = {"name": "fuzz", "conditions": ["dp"], "generations": 3, "proposer": "naive"}
+    exp = httpx.post(f"{base}/api/admin/experiments", json=body, headers=admin).json()["id"]
+    httpx.post(f"{base}/api/admin/experiments/{exp}/launch", json={"batches": 1}, headers=admin)
+    entry = httpx.post(
+        f"{base}/api/experiments/{exp}/enter",
+        json={"PROLIFIC_PID": "fuzzer", "STUDY_ID": "s", "SESSION_ID": "x"},
+    ).json()
+    token = entry["token"]
+    headers = {"Authorization": f"Bearer {token}"}
+    httpx.post(
+        f"{base}/api/session/phase", json={"phase": "instructions", "agree": True}, headers=headers
+    )
+    httpx.post(f"{base}/api/session/phase", json={"phase": "task"}, headers=headers)
+    return token
+
+
+@pytest.mark.parametrize("who", list(BUDGET))
+def test_schemathesis_finds_no_server_error(live_server: str, who: str, tmp_path) -> None:
+    token = {"none": None, "admin": ADMIN_TOKEN}.get(who) or (
+        _participant_token(live_server) if who == "participant" else None
+    )
+    command = [
+        str(Path(sys.executable).with_name("schemathesis")),
+        "run",
+        f"{live_server}/openapi.json",
+        "--checks", CHECKS,
+        "--max-time", str(BUDGET[who]),
+        "--workers", "1",
+        "--seed", "8",
+        "--request-timeout", "60",  # the first results call imports the analysis stack
+        "--phases", "examples,coverage,fuzzing",
+        "--report", "junit",
+        "--report-dir", str(tmp_path),
+    ]  # fmt: skip
+    if token:
+        command += ["-H", f"Authorization: Bearer {token}"]
+    run = subprocess.run(
+        command, capture_output=True, text=True, timeout=BUDGET[who] + 120,
+        env={**os.environ, "SCHEMATHESIS_HOOKS": ""},
+    )  # fmt: skip
+    summary = run.stdout[-6000:]
+    assert run.returncode == 0, summary
+    assert "Server error" not in run.stdout, summary
