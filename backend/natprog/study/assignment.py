@@ -114,7 +114,7 @@ def enter(
     """What a participant arriving from a Prolific link gets, in one transaction under the
     experiment's lock: their session again (a refresh, from the same Prolific session), a
     new lease on a free slot, or an answer to wait or leave."""
-    ids = _ProlificIds(
+    ids = ProlificIds(
         _check_id("PROLIFIC_PID", prolific_pid),
         _check_id("STUDY_ID", study_id),
         _check_id("SESSION_ID", prolific_session_id),
@@ -135,7 +135,7 @@ def enter(
 
 
 @dataclass(frozen=True)
-class _ProlificIds:
+class ProlificIds:
     pid: str
     study: str
     session: str
@@ -146,7 +146,7 @@ def _come_back(
     experiment: Experiment,
     config: ExperimentConfig,
     participant: Participant,
-    ids: _ProlificIds,
+    ids: ProlificIds,
 ) -> Entry:
     """A PID seen before: its session again, but only from the Prolific session it began in.
 
@@ -198,7 +198,7 @@ def _closed(experiment: Experiment, config: ExperimentConfig) -> Entry | None:
 
 
 def _new_arrival(
-    db: Session, experiment: Experiment, config: ExperimentConfig, ids: _ProlificIds
+    db: Session, experiment: Experiment, config: ExperimentConfig, ids: ProlificIds
 ) -> Entry:
     """A new PID in a live study: a lease on the best free slot, or wait, or no place."""
     slot, unfinished = _free_slot(db, experiment)
@@ -220,11 +220,18 @@ def _new_arrival(
     )
 
 
-def _lease(db: Session, experiment: Experiment, slot: Slot, ids: _ProlificIds) -> Entry:
-    """The participant, their session and the slot's lease, written together."""
+def open_session(
+    db: Session,
+    experiment_id: str,
+    slot: Slot,
+    ids: ProlificIds,
+    pilot: bool = False,
+) -> tuple[StudySession, Chain]:
+    """A participant and their new session in `slot`'s chain and generation (flushed, not
+    committed; the slot itself is not touched: the caller leases it, a pilot does not)."""
     now = utcnow()
     participant = Participant(
-        experiment_id=experiment.id,
+        experiment_id=experiment_id,
         prolific_pid=ids.pid,
         study_id=ids.study,
         prolific_session_id=ids.session,
@@ -241,7 +248,7 @@ def _lease(db: Session, experiment: Experiment, slot: Slot, ids: _ProlificIds) -
     )
     session = StudySession(
         token=secrets.token_urlsafe(32),
-        experiment_id=experiment.id,
+        experiment_id=experiment_id,
         participant_id=participant.id,
         slot_id=slot.id,
         chain_id=chain.id,
@@ -256,9 +263,17 @@ def _lease(db: Session, experiment: Experiment, slot: Slot, ids: _ProlificIds) -
         library_size_start=library_size or 0,
         created_at=now,
         last_seen_at=now,
+        pilot=pilot,
     )
     db.add(session)
     db.flush()
+    return session, chain
+
+
+def _lease(db: Session, experiment: Experiment, slot: Slot, ids: ProlificIds) -> Entry:
+    """The participant, their session and the slot's lease, written together."""
+    session, chain = open_session(db, experiment.id, slot, ids)
+    now = session.created_at
     slot.status, slot.session_id, slot.leased_at = SlotStatus.LEASED, session.id, now
     events.log(
         db,

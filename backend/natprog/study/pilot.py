@@ -14,19 +14,16 @@ from dataclasses import dataclass
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from natprog.craftlite import EMPTY
 from natprog.db.models import (
     Chain,
     Experiment,
-    LibraryEntry,
-    Participant,
     Slot,
     StudySession,
-    utcnow,
 )
 from natprog.study import events
+from natprog.study.assignment import ProlificIds, open_session
 from natprog.study.errors import Conflict, Invalid
-from natprog.study.states import ExperimentStatus, LibraryStatus, Phase, SessionStatus, SlotStatus
+from natprog.study.states import ExperimentStatus, SlotStatus
 
 PILOT_PREFIX = "PILOT-"
 
@@ -66,45 +63,9 @@ def start(db: Session, experiment: Experiment, condition: str | None) -> Pilot:
     if condition is not None and condition not in ("dp", "ds", "np"):
         raise Invalid(f"unknown condition {condition!r} (dp, ds or np)")
     slot = _slot_for(db, experiment, condition)
-    chain = db.get(Chain, slot.chain_id)
-    assert chain is not None
-    now = utcnow()
-    tag = secrets.token_hex(6)
-    participant = Participant(
-        experiment_id=experiment.id,
-        prolific_pid=f"{PILOT_PREFIX}{tag}",
-        study_id="PILOT",
-        prolific_session_id=f"{PILOT_PREFIX}{tag}",
-        created_at=now,
-    )
-    db.add(participant)
-    db.flush()
-    library_size = db.scalar(
-        select(func.count(LibraryEntry.id)).where(
-            LibraryEntry.chain_id == chain.id, LibraryEntry.status == LibraryStatus.COMMITTED
-        )
-    )
-    session = StudySession(
-        token=secrets.token_urlsafe(32),
-        experiment_id=experiment.id,
-        participant_id=participant.id,
-        slot_id=slot.id,
-        chain_id=chain.id,
-        generation=slot.generation,
-        condition=chain.condition,
-        seed=slot.seed,
-        status=SessionStatus.ACTIVE,
-        phase=Phase.CONSENT,
-        state=EMPTY.to_json(),
-        built=[],
-        submissions=0,
-        library_size_start=library_size or 0,
-        created_at=now,
-        last_seen_at=now,
-        pilot=True,
-    )
-    db.add(session)
-    db.flush()
+    tag = f"{PILOT_PREFIX}{secrets.token_hex(6)}"
+    ids = ProlificIds(pid=tag, study="PILOT", session=tag)
+    session, chain = open_session(db, experiment.id, slot, ids, pilot=True)
     events.log(
         db,
         experiment.id,
