@@ -87,13 +87,20 @@ def is_orphan(job: PlannerJob, stale: float, now: datetime | None = None) -> boo
     return seen < (now or utcnow()) - timedelta(seconds=stale)
 
 
-def finish(db: Session, job: PlannerJob, status: str, error: str | None) -> bool:
-    """End an unfinished job without its holder, once: a conditional update, so that two
-    processes (or the holder's own late outcome) cannot both end it. Commits."""
+def finish(
+    db: Session,
+    job: PlannerJob,
+    status: str,
+    error: str | None,
+    only: tuple[str, ...] = ACTIVE_JOB,
+) -> bool:
+    """End an unfinished job (in one of the `only` states) without its holder, once: a
+    conditional update, so that two processes (or the holder's own late outcome, or a
+    worker's claim) cannot both end or take it. Commits."""
     now = utcnow()
     won = db.execute(
         update(PlannerJob)
-        .where(PlannerJob.id == job.id, PlannerJob.status.in_(ACTIVE_JOB))
+        .where(PlannerJob.id == job.id, PlannerJob.status.in_(only))
         .values(status=status, error=error, finished_at=now)
     ).rowcount
     if won:
