@@ -10,6 +10,7 @@ import { formatDate } from '../ExperimentsPage';
 import { ActiveSection } from './ActiveSection';
 import { ChainsSection, type Selection } from './ChainsSection';
 import { ControlsRow } from './ControlsRow';
+import { ProlificSection } from './ProlificSection';
 import { ResultsSection } from './ResultsSection';
 import { StudySetupSection } from './StudySetupSection';
 import { findSlot } from './slots';
@@ -89,6 +90,8 @@ export function ExperimentPage() {
       </div>
 
       <ControlsRow experiment={experiment} summary={summary.data ?? null} hasBatches={chains.length > 0} onChanged={refresh} />
+
+      <ProlificSection experimentId={experiment.id} status={experiment.status} />
 
       <StudySetupSection experiment={experiment} hasBatches={chains.length > 0} onChanged={refresh} />
 
