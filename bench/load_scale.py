@@ -1,0 +1,237 @@
+"""The scaled-out study server under load: 200 participants against 2 API processes and 2 RQ
+planner workers on Postgres and Redis (issue 11).
+
+Why: a study that fills in minutes brings 50–200 people at once. The targets: no errors,
+p95 under 100 ms for every endpoint that does not wait for the planner, cancel p99 under
+100 ms. The participants are load_api.py's (bench/loadtest/participant.py): they behave as
+the participant app does — its state polling, its 20 s heartbeat (frontend SessionApp.tsx),
+workspace saves, DP programs, DS/NP searches polled every 250 ms, cancels, and cancel probes
+on searches that really run (see load_api.py's docstring for the details).
+
+What differs from load_api.py: the server is `natprog serve --processes 2` (two uvicorn
+processes on one port) with NATPROG_QUEUE_URL set, so searches go to `natprog worker
+--processes 2` over Redis (database 4, flushed) and the workers write outcomes to Postgres;
+there is no arrival burst. The workers run at nice 10 (NATPROG_WORKER_NICE), below the API.
+CPU is sampled for the API processes, the workers (and their work horses) and the run's
+Postgres backends; the API's CPU per request is its CPU time over the steady phase divided by
+the participant requests answered.
+
+Run: .venv/bin/python bench/load_scale.py [--participants 200] [--seconds 60]
+     [--api-processes 2] [--worker-processes 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import suppress
+from pathlib import Path
+from typing import Any
+
+import httpx
+import psutil
+import redis
+
+import loadtest.metrics as load_metrics
+from common import machine_info, markdown_table
+from loadtest.metrics import RssSampler
+from loadtest.report import RESULTS_DIR, is_load_endpoint, section
+from loadtest.scenario import Outcome, drive, server_log_problems
+from loadtest.server import Server, fresh_database
+from loadtest.settings import NATPROG
+
+QUEUE_URL = "redis://127.0.0.1:6379/4"  # the scale-out helper's Redis databases are 1-4
+
+
+def _role(cmdline: str) -> str:
+    """Here uvicorn's spawned processes are the API, and `natprog worker` the workers."""
+    if "natprog worker" in cmdline or "natprog.cli worker" in cmdline:
+        return "worker"
+    if "resource_tracker" in cmdline:
+        return "resource tracker"
+    if "spawn_main" in cmdline:
+        return "api"
+    return "other"
+
+
+load_metrics._role = _role
+
+
+class ScaleServer(Server):
+    """`natprog serve --processes N` with the RQ queue, and a `natprog worker` pool."""
+
+    def __init__(self, url: str, workdir: Path, api: int, workers: int) -> None:
+        super().__init__(url, workdir, workers=2, embeddings=False)
+        self.env["NATPROG_QUEUE_URL"] = QUEUE_URL
+        self.api_processes, self.worker_processes = api, workers
+        self.worker_log = workdir / "worker.log"
+        self.pool: subprocess.Popen[bytes] | None = None
+
+    def start(self, timeout: float = 120.0) -> float:
+        t0 = time.monotonic()
+        subprocess.run([str(NATPROG), "migrate"], env=self.env, cwd=self.workdir, check=True)
+        with self.worker_log.open("wb") as log:
+            self.pool = subprocess.Popen(
+                [str(NATPROG), "worker", "--processes", str(self.worker_processes)],
+                cwd=self.workdir,
+                env=self.env,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
+        cmd = [str(NATPROG), "serve", "--host", "127.0.0.1", "--port", str(self.port)]
+        cmd += ["--processes", str(self.api_processes)]
+        with self.log_path.open("wb") as log:
+            self.proc = subprocess.Popen(
+                cmd,
+                cwd=self.workdir,
+                env=self.env,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
+        deadline = t0 + timeout
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None or self.pool.poll() is not None:
+                raise RuntimeError(f"the server or the workers exited:\n{self.tail()}")
+            with suppress(httpx.HTTPError):
+                r = httpx.get(f"{self.base}/api/health", timeout=2.0)
+                if r.status_code == 200 and r.json().get("workers") == self.worker_processes:
+                    return time.monotonic() - t0
+            time.sleep(0.2)
+        raise RuntimeError(f"not ready after {timeout:.0f} s:\n{self.tail()}")
+
+    def children(self) -> list[psutil.Process]:
+        kids = super().children()
+        if self.pool is not None:
+            with suppress(psutil.Error):
+                pool = psutil.Process(self.pool.pid)
+                for kid in [pool, *pool.children(recursive=True)]:
+                    self.seen_children.setdefault(kid.pid, kid)
+                    kids.append(kid)
+        return kids
+
+    def stop(self) -> None:
+        super().stop()
+        if self.pool is not None and self.pool.poll() is None:
+            with suppress(ProcessLookupError):
+                os.killpg(self.pool.pid, signal.SIGTERM)
+            try:
+                self.pool.wait(15)
+            except subprocess.TimeoutExpired:
+                with suppress(ProcessLookupError):
+                    os.killpg(self.pool.pid, signal.SIGKILL)
+        for kid in self.seen_children.values():  # work horses live in groups of their own
+            with suppress(psutil.Error):
+                if kid.is_running():
+                    kid.kill()
+
+
+def run(args: argparse.Namespace) -> tuple[Outcome, dict[str, Any]]:
+    r = redis.Redis.from_url(QUEUE_URL)
+    r.flushdb()
+    workdir = Path(tempfile.mkdtemp(prefix="natprog-scale-"))
+    t0 = time.perf_counter()
+    try:
+        with fresh_database("postgres", workdir) as url:
+            server = ScaleServer(url, workdir, args.api_processes, args.worker_processes)
+            try:
+                startup = server.start()
+                print(f"up on {server.base} in {startup:.1f} s", flush=True)
+                with RssSampler(server) as sampler:
+                    metrics, burst, info = asyncio.run(drive(server, args, sampler))
+            finally:
+                server.stop()
+            problems = server_log_problems(server.log_path)
+            problems += server_log_problems(server.worker_log)
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+        r.flushdb()
+    wall = sampler.t1 - sampler.t0
+    outcome = Outcome(
+        "postgres",
+        time.perf_counter() - t0,
+        startup,
+        metrics,
+        burst,
+        info,
+        sampler.procs,
+        wall,
+        sampler.cpu(),
+        problems,
+    )
+    requests = sum(len(v) for e, v in metrics.latency.items() if is_load_endpoint(e))
+    extra = {
+        "requests": requests,
+        "api_cpu_ms_per_request": 1000 * outcome.cpu["api_cores"] * wall / max(requests, 1),
+    }
+    return outcome, extra
+
+
+def write(outcome: Outcome, extra: dict[str, Any], args: argparse.Namespace) -> Path:
+    m = machine_info()
+    command = " ".join([".venv/bin/python bench/load_scale.py", *sys.argv[1:]])
+    facts = [
+        ("command", f"`{command}` (from the repository root)"),
+        ("date", m["date"]),
+        ("machine", f"{m['nproc']} cores (nproc), {m['cpu_model']}, {m['memory_gib']} GiB"),
+        ("code", f"commit {m['commit']}"),
+        (
+            "servers",
+            f"`natprog serve --processes {args.api_processes}` + `natprog worker --processes "
+            f"{args.worker_processes}` (nice 10), Postgres 127.0.0.1:5432, Redis {QUEUE_URL}",
+        ),
+        (
+            "API CPU per request",
+            f"{extra['api_cpu_ms_per_request']:.2f} ms ({extra['requests']} participant "
+            "requests over the steady phase)",
+        ),
+    ]
+    about = (__doc__ or "").split("\n\nRun:")[0].split("\n", 1)[1].strip()
+    text = "\n".join(
+        [
+            f"## Scaled out: {args.participants} participants, "
+            f"{args.api_processes} API processes, {args.worker_processes} RQ workers",
+            "",
+            markdown_table(("", ""), facts),
+            "",
+            about,
+            "",
+            section(outcome, args, echo=False),
+        ]
+    )
+    RESULTS_DIR.mkdir(exist_ok=True)
+    path = RESULTS_DIR / "load_scale.md"
+    path.write_text(text + "\n")
+    return path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--participants", type=int, default=200)
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--probes", type=int, default=8)
+    parser.add_argument("--api-processes", type=int, default=2)
+    parser.add_argument("--worker-processes", type=int, default=2)
+    parser.add_argument("--no-write", action="store_true")
+    args = parser.parse_args()
+    # What load_api.py's parts read from their arguments.
+    args.embeddings, args.burst, args.workers = False, False, args.worker_processes
+    signal.signal(signal.SIGTERM, lambda *_: signal.raise_signal(signal.SIGINT))
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    outcome, extra = run(args)
+    print(section(outcome, args, echo=True))
+    print(f"API CPU per request: {extra['api_cpu_ms_per_request']:.2f} ms")
+    if not args.no_write:
+        print(f"wrote {write(outcome, extra, args)}")
+
+
+if __name__ == "__main__":
+    main()
