@@ -136,7 +136,9 @@ def test_the_errors_the_app_gives_are_the_declared_ones(client, schema) -> None:
         ErrorBody.model_validate(r.json())
         if path.startswith("/api/admin/") and re.search(r"\{\w+_id\}", path) and body is None:
             r = client.request(method.upper(), url, headers=ADMIN)
-            assert r.status_code == 404, (method, path, r.text)
+            # Unknown ids: 404, unless the operation refuses sooner (Prolific off: 409).
+            assert r.status_code in (404, 409), (method, path, r.text)
+            assert str(r.status_code) in op["responses"], (method, path, r.status_code)
             assert set(r.json()) <= {"detail", "code"}
             ErrorBody.model_validate(r.json())
 

@@ -36,6 +36,7 @@ ERROR_MEANINGS: dict[int, str] = {
     413: "The request body is too large.",
     422: "The request is malformed or a value is out of range.",
     429: "Too many requests: wait and retry.",
+    502: "Prolific's API failed or refused the request (the message says why).",
     503: "The database or another service the answer needs is unavailable.",
 }
 

@@ -8,6 +8,7 @@ from fastapi import APIRouter, BackgroundTasks, Depends, Header, Request
 from pydantic import BaseModel, ConfigDict
 
 from natprog.api.deps import DbDep, ReadDbDep, ServicesDep, require_admin
+from natprog.api.responses.common import ADMIN_AUTH, errors
 from natprog.api.responses.prolific import (
     Approved,
     Excluded,
@@ -19,7 +20,12 @@ from natprog.api.responses.prolific import (
 from natprog.prolific import payments, publish, sync, views, webhook
 from natprog.prolific.service import client_for, places_after_change
 
-admin = APIRouter(prefix="/api/admin", tags=["prolific"], dependencies=[Depends(require_admin)])
+admin = APIRouter(
+    prefix="/api/admin",
+    tags=["prolific"],
+    dependencies=[Depends(require_admin), *ADMIN_AUTH],
+    responses=errors(401, 404, 409, 422, 502),
+)
 hooks = APIRouter(tags=["prolific"])
 
 
@@ -83,7 +89,7 @@ def exclude_session(
     return {"session_id": session_id, "excluded": body.excluded}
 
 
-@hooks.post(publish.HOOK_PATH, response_model=HookResult)
+@hooks.post(publish.HOOK_PATH, response_model=HookResult, responses=errors(401, 422))
 async def prolific_hook(
     request: Request,
     services: ServicesDep,
