@@ -153,3 +153,24 @@ def test_pilots_stay_out_of_exports_and_results_unless_asked(client, experiment,
     assert "pilot_started" not in plain["events.jsonl"] and "pilot_started" in full["events.jsonl"]
     assert "realperson" in plain["bonus.csv"] or plain["bonus.csv"] == ""
     assert "PILOT-" not in full["bonus.csv"]  # a pilot is never paid
+
+
+def test_without_natprog_public_url_links_use_the_address_served_on(database_url) -> None:
+    from fastapi.testclient import TestClient
+
+    from natprog.api.main import create_app
+    from natprog.settings import Settings
+
+    settings = Settings(
+        DATABASE_URL=database_url,
+        NATPROG_ADMIN_TOKEN="admin-secret",
+        NATPROG_WORKERS=1,
+        NATPROG_EMBEDDINGS=False,
+    )
+    assert "public_base_url" not in settings.model_fields_set
+    with TestClient(create_app(settings), base_url="https://study.example.org") as client:
+        made = client.post("/api/admin/experiments", json={"name": "served"}, headers=ADMIN)
+        assert made.status_code == 201, made.text
+        assert made.json()["participant_url"].startswith("https://study.example.org/study/")
+        link = client.get(f"/api/admin/experiments/{made.json()['id']}/link", headers=ADMIN)
+        assert link.json()["source"] == "served address" and link.json()["warning"] is None

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, Depends, Query, Response
+from fastapi import APIRouter, Depends, Query, Request, Response
 from sqlalchemy import select
 
 from natprog.api.deps import DbDep, ReadDbDep, ServicesDep, require_admin
@@ -24,6 +24,7 @@ from natprog.study import experiments, slots
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import NotFound
 from natprog.study.prolific import participant_url
+from natprog.study.public_url import public_base
 
 router = APIRouter(
     prefix="/api/admin",
@@ -33,8 +34,9 @@ router = APIRouter(
 )
 
 
-def _links(services: ServicesDep, experiment_id: str) -> dict[str, str]:
-    base = services.settings.public_base_url.rstrip("/")
+def _links(services: ServicesDep, experiment_id: str, request: Request) -> dict[str, str]:
+    """NATPROG_PUBLIC_URL's links, or else the address this server is served on."""
+    base, _, _ = public_base(services.settings, request)
     return {
         "participant_url": participant_url(base, experiment_id),
         "admin_url": f"{base}/admin/experiments/{experiment_id}",
@@ -44,23 +46,29 @@ def _links(services: ServicesDep, experiment_id: str) -> dict[str, str]:
 @router.post(
     "/experiments", status_code=201, response_model=ExperimentView, responses=errors(401, 422)
 )
-def create_experiment(config: ExperimentConfig, db: DbDep, services: ServicesDep) -> dict[str, Any]:
+def create_experiment(
+    config: ExperimentConfig, db: DbDep, services: ServicesDep, request: Request
+) -> dict[str, Any]:
     experiment = experiments.create(db, config)
-    return {**experiments.summary(experiment), **_links(services, experiment.id)}
+    return {**experiments.summary(experiment), **_links(services, experiment.id, request)}
 
 
 @router.get("/experiments", response_model=list[ExperimentView], responses=errors(401, 422))
-def list_experiments(db: ReadDbDep, services: ServicesDep) -> list[dict[str, Any]]:
+def list_experiments(
+    db: ReadDbDep, services: ServicesDep, request: Request
+) -> list[dict[str, Any]]:
     rows = db.scalars(select(Experiment).order_by(Experiment.created_at.desc())).all()
-    return [{**experiments.summary(e), **_links(services, e.id)} for e in rows]
+    return [{**experiments.summary(e), **_links(services, e.id, request)} for e in rows]
 
 
 @router.get(
     "/experiments/{experiment_id}", response_model=ExperimentView, responses=errors(401, 404, 422)
 )
-def get_experiment(experiment_id: str, db: ReadDbDep, services: ServicesDep) -> dict[str, Any]:
+def get_experiment(
+    experiment_id: str, db: ReadDbDep, services: ServicesDep, request: Request
+) -> dict[str, Any]:
     experiment = experiments.get(db, experiment_id)
-    return {**experiments.summary(experiment), **_links(services, experiment.id)}
+    return {**experiments.summary(experiment), **_links(services, experiment.id, request)}
 
 
 @router.post(
