@@ -6,7 +6,9 @@ failing run leaves the state exactly as it was and says which step failed and wh
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 from natprog.craftlite import (
@@ -19,6 +21,9 @@ from natprog.craftlite import (
     run,
 )
 
+# Parsing an action string is the cost of sizing a library: its few distinct actions are
+# parsed once.
+_is_action = lru_cache(maxsize=4096)(lambda step: is_action(step.strip()))
 MAX_EXPANDED_ACTIONS = 10_000
 MAX_NESTING = 20
 MAX_NAME_CHARS = 64
@@ -100,13 +105,12 @@ class DPLibrary:
         if macro is None:
             raise DPError(f"unknown step {name!r}: not an action and no macro has that name")
         length, depth = 0, 0
-        for step in macro.steps:
-            step = step.strip()
-            if is_action(step):
-                length += 1
+        for step, times in Counter(s.strip() for s in macro.steps).items():
+            if step not in self.macros and _is_action(step):  # no macro is named as an action
+                length += times
             else:
                 sub_length, sub_depth = self._size(step, (*path, name))
-                length, depth = length + sub_length, max(depth, sub_depth)
+                length, depth = length + times * sub_length, max(depth, sub_depth)
         depth += 1
         if depth > MAX_NESTING:
             raise DPError(f"macros nest deeper than {MAX_NESTING} levels (via {name!r})")
@@ -117,7 +121,11 @@ class DPLibrary:
 
     def expanded_length(self, steps: list[str]) -> int:
         """How many actions `steps` expand to, without expanding them."""
-        return sum(1 if is_action(s.strip()) else self._size(s.strip(), ())[0] for s in steps)
+        total = 0
+        for step in (s.strip() for s in steps):
+            is_plain = step not in self.macros and _is_action(step)
+            total += 1 if is_plain else self._size(step, ())[0]  # unknown names raise here
+        return total
 
     def __len__(self) -> int:
         return len(self.macros)
