@@ -53,6 +53,17 @@ class Settings(BaseSettings):
     def prolific_enabled(self) -> bool:
         return bool(self.prolific_token)
 
+    # Rate limits (natprog.api.ratelimit): UI events per session, a burst then a steady rate,
+    # counted in events and in payload bytes; failed admin-token attempts per client address
+    # (a burst, refilled over 5 minutes).
+    event_rate: float = Field(default=5.0, gt=0, alias="NATPROG_EVENT_RATE")
+    event_burst: float = Field(default=60.0, ge=1, alias="NATPROG_EVENT_BURST")
+    event_bytes_rate: float = Field(default=20_000.0, gt=0, alias="NATPROG_EVENT_BYTES_RATE")
+    event_burst_bytes: float = Field(
+        default=300_000.0, ge=10_000, alias="NATPROG_EVENT_BURST_BYTES"
+    )
+    admin_failures_burst: float = Field(default=10.0, ge=1, alias="NATPROG_ADMIN_FAILURES")
+
     def resolved_frontend_dir(self) -> Path:
         """Where the built web app is served from (see `frontend_dir`)."""
         if self.frontend_dir is not None:
