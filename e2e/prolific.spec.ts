@@ -3,7 +3,7 @@
 // next participant takes the reopened place, builds a goal and completes; the session is
 // approved by the server's sync and its bonus paid through the bulk bonus API, once.
 import { request as pwRequest, type APIRequestContext } from '@playwright/test';
-import { FAKE_PROLIFIC_URL } from './playwright.config';
+import { ADMIN_TOKEN, FAKE_PROLIFIC_URL } from './playwright.config';
 import { enterToTask, expect, expectProlificRedirect, finishStudy, participantApi, participantToken, shot, test } from './helpers';
 
 interface FakeState {
@@ -41,10 +41,16 @@ test('publish → participant → return → slot reopened → another participa
   const exp = (await created.json()) as { id: string; config: { completion_code: string; declined_code: string; no_place_code: string } };
   expect((await admin.post(`/api/admin/experiments/${exp.id}/launch`, { data: { batches: 1 } })).ok()).toBeTruthy();
 
-  // Publish: a draft with the study link, codes and places, then live.
-  const published = await admin.post(`/api/admin/experiments/${exp.id}/prolific/publish`, { data: { draft: false } });
-  expect(published.ok(), await published.text()).toBeTruthy();
-  const status = (await published.json()) as { study_id: string; status: string; places: number; webhook: boolean; currency: string };
+  // Publish from the console: a draft with the study link, codes and places, then live.
+  const console_ = await page.context().newPage();
+  await console_.goto(`/admin/experiments/${exp.id}`);
+  await console_.getByTestId('admin-token').fill(ADMIN_TOKEN);
+  await console_.getByTestId('admin-login-submit').click();
+  await console_.getByTestId('prolific-publish').click();
+  await expect(console_.getByTestId('prolific-study')).toContainText('ACTIVE');
+  await expect(console_.getByTestId('prolific-study')).toContainText('1 place (');
+  await shot(console_, info, 'console-published');
+  const status = (await (await admin.get(`/api/admin/experiments/${exp.id}/prolific`)).json()) as { study_id: string; status: string; places: number; webhook: boolean; currency: string };
   expect(status).toMatchObject({ status: 'ACTIVE', places: 1, webhook: true, currency: 'GBP' });
   let study = (await fakeState(fake)).studies.find((s) => s.id === status.study_id)!;
   expect(study.external_study_url).toContain(`/study/${exp.id}?PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}&SESSION_ID={{%SESSION_ID%}}`);
@@ -87,15 +93,21 @@ test('publish → participant → return → slot reopened → another participa
     .toBe(1);
   await shot(page, info, 'done');
 
-  // Bonus: 1 goal × £0.50, fees shown before paying; paid once, a second run pays nothing.
+  // Bonus: 1 goal × £0.50, fees shown before paying (in the console); paid once, a second run
+  // pays nothing.
   const preview = (await (await admin.post(`/api/admin/experiments/${exp.id}/prolific/pay`, { data: { dry_run: true } })).json()) as { amount: number; fees: number; total: number; paid: boolean };
   expect(preview).toMatchObject({ amount: 0.5, paid: false });
   expect(preview.total).toBeCloseTo(preview.amount + preview.fees, 5);
   expect((await fakeState(fake)).paid_bonuses).toEqual([]);
-  const paid = await admin.post(`/api/admin/experiments/${exp.id}/prolific/pay`, { data: { dry_run: false } });
-  expect(((await paid.json()) as { paid: boolean }).paid).toBe(true);
-  await admin.post(`/api/admin/experiments/${exp.id}/prolific/pay`, { data: { dry_run: false } });
+  await console_.getByTestId('prolific-pay-preview').click();
+  await expect(console_.getByTestId('prolific-pay-total')).toContainText(`£0.50 in bonuses + £${preview.fees.toFixed(2)} fees = £${preview.total.toFixed(2)}`);
+  await shot(console_, info, 'console-bonuses');
+  await console_.getByTestId('prolific-pay').click();
+  await expect(console_.getByTestId('prolific-message')).toContainText('Paid £0.50 in bonuses.');
+  const again = await admin.post(`/api/admin/experiments/${exp.id}/prolific/pay`, { data: { dry_run: false } });
+  expect(((await again.json()) as { lines: unknown[] }).lines).toEqual([]);
   expect((await fakeState(fake)).paid_bonuses).toEqual([[`BOB${stamp}`, 50]]);
+  await expect(console_.getByTestId('prolific-submissions')).toContainText('1 approved');
   await api.dispose();
   await fake.dispose();
 });

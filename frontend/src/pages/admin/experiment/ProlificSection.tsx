@@ -69,7 +69,7 @@ export function ProlificSection({ experimentId, status }: { experimentId: string
       ) : (
         <>
           <p className="small" data-testid="prolific-study">
-            Study <code>{info.study_id}</code> · {info.status} · {info.places} places ({info.open_slots} open slots) ·{' '}
+            Study <code>{info.study_id}</code> · {info.status} · {info.places} place{info.places === 1 ? '' : 's'} ({info.open_slots} open now) ·{' '}
             {info.webhook ? 'webhook on' : 'polling only'}
           </p>
           <p className="small muted" data-testid="prolific-submissions">
