@@ -89,7 +89,7 @@ export function ProlificSection({ experimentId, status }: { experimentId: string
             <button type="button" className="btn" disabled={busy !== null} onClick={() => void act('preview', async () => {
               const r = await api.pay(experimentId, true);
               setPreview(r);
-              return r.lines.length ? `${r.lines.length} bonuses to pay.` : 'Nothing to pay.';
+              return r.lines.length ? `${r.lines.length} bonus${r.lines.length === 1 ? '' : 'es'} to pay.` : 'Nothing to pay.';
             })} data-testid="prolific-pay-preview">
               Bonuses…
             </button>
