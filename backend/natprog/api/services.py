@@ -18,6 +18,7 @@ from natprog.db import make_engine, session_factory
 from natprog.db.leader import Leadership
 from natprog.db.models import PlannerJob, StudySession, utcnow
 from natprog.jobs import JobRunner, make_runner
+from natprog.prolific.service import Poller
 from natprog.settings import Settings
 from natprog.study import job_holders, search_jobs, sessions
 
@@ -55,6 +56,7 @@ class Services:
         self.runner: JobRunner = runner or make_runner(settings.queue_url, settings.workers)
         # Periodic tasks that must run once across API processes run only in the leader.
         self.leader = Leadership(self.engine)
+        self.prolific = Poller(settings, self.sessions, self.leader.held)
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
 
@@ -76,6 +78,7 @@ class Services:
             search_jobs.make_callback(self.sessions),
             on_start=search_jobs.make_start_callback(self.sessions),
         )
+        self.prolific.start()
         for target in (self._sweep_loop, self._watch_loop, self._holder_loop):
             thread = threading.Thread(target=target, name=target.__name__, daemon=True)
             thread.start()
@@ -89,6 +92,7 @@ class Services:
         self._stop.set()
         for thread in self._threads:
             thread.join(timeout=5)
+        self.prolific.stop()
         self.runner.shutdown()
         self.leader.release()
         self.engine.dispose()
