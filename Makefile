@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench demo clean frontend test-backend test-frontend test-e2e redis deploy-tools
+.PHONY: run test lint bench demo clean frontend test-backend test-frontend test-e2e client lint-frontend redis deploy-tools
 
 $(STAMP): backend/pyproject.toml
 	python3 -m venv $(VENV)
@@ -51,15 +51,25 @@ deploy-tools:
 	command -v docker-compose >/dev/null || (apt-get update -qq && apt-get install -y -qq docker-compose >/dev/null)
 	command -v caddy >/dev/null || (apt-get update -qq && apt-get install -y -qq caddy >/dev/null)
 
-test-frontend: frontend/node_modules/.installed
-	cd frontend && npm run typecheck --silent && npm test --silent
+test-frontend: $(STAMP) frontend/node_modules/.installed
+	cd frontend && bash scripts/check-client.sh
+	cd frontend && npm run typecheck --silent && npm run lint --silent && npm test --silent
+
+# The typed API client (frontend/src/client) from the server's OpenAPI schema, dumped from the
+# FastAPI app (no server needed). test-frontend and lint fail while it is stale.
+client: $(STAMP) frontend/node_modules/.installed
+	cd frontend && bash scripts/gen-client.sh
+
+lint-frontend: $(STAMP) frontend/node_modules/.installed
+	cd frontend && bash scripts/check-client.sh
+	cd frontend && npm run typecheck --silent && npm run lint --silent
 
 # End-to-end: the real server on SQLite, driven by Playwright in the system Chromium.
 test-e2e: $(STAMP) frontend
 	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium >/dev/null)
 	bash e2e/run.sh
 
-lint: $(STAMP)
+lint: $(STAMP) lint-frontend
 	$(VENV)/bin/ruff check backend bench
 	$(VENV)/bin/ruff format --check backend bench
 

@@ -1,4 +1,5 @@
 import { useEffect, useId, useRef, type ReactNode } from 'react';
+import { useLatest } from '../hooks/useLatest';
 import { createPortal } from 'react-dom';
 
 interface Props {
@@ -18,8 +19,7 @@ const FOCUSABLE = 'button:not([disabled]), [href], input:not([disabled]), select
 export function Modal({ title, onClose, children, footer, size = 'medium', testId, dismissable = true }: Props) {
   const id = useId();
   const box = useRef<HTMLDivElement>(null);
-  const close = useRef(onClose);
-  close.current = onClose;
+  const close = useLatest(onClose);
 
   useEffect(() => {
     const previous = document.activeElement as HTMLElement | null;
@@ -48,7 +48,7 @@ export function Modal({ title, onClose, children, footer, size = 'medium', testI
       document.removeEventListener('keydown', onKey, true);
       previous?.focus?.();
     };
-  }, [dismissable]);
+  }, [dismissable, close]);
 
   return createPortal(
     <div

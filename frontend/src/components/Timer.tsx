@@ -1,4 +1,5 @@
-import { useEffect, useRef, useState } from 'react';
+import { useEffect, useState } from 'react';
+import { useLatest } from '../hooks/useLatest';
 import { UiIcon } from './UiIcon';
 
 /** "m:ss" for a number of whole seconds. */
@@ -23,35 +24,28 @@ interface Props {
  * timer counts down locally from the last value it was given.
  */
 export function Timer({ secondsLeft, syncedAt, onExpire, warnAt = 60 }: Props) {
-  const deadline = useRef<number | null>(null);
-  const expired = useRef(false);
-  const expire = useRef(onExpire);
-  expire.current = onExpire;
-  const [left, setLeft] = useState<number | null>(secondsLeft);
+  const [mountedAt] = useState(() => Date.now());
+  const [now, setNow] = useState(() => Date.now());
+  const expire = useLatest(onExpire);
+  const deadline = secondsLeft === null ? null : (syncedAt ?? mountedAt) + secondsLeft * 1000;
 
+  // Tick while counting down; call onExpire once each time the countdown reaches 0.
   useEffect(() => {
-    if (secondsLeft === null) {
-      deadline.current = null;
-      setLeft(null);
-      return;
-    }
-    const base = syncedAt ?? Date.now();
-    deadline.current = base + secondsLeft * 1000;
+    if (deadline === null) return;
+    let expired = false;
     const tick = () => {
-      if (deadline.current === null) return;
-      const remaining = Math.max(0, (deadline.current - Date.now()) / 1000);
-      setLeft(remaining);
-      if (remaining <= 0 && !expired.current) {
-        expired.current = true;
+      const t = Date.now();
+      setNow(t);
+      if (t >= deadline && !expired) {
+        expired = true;
         expire.current?.();
       }
-      if (remaining > 0) expired.current = false;
     };
-    tick();
     const timer = setInterval(tick, 250);
     return () => clearInterval(timer);
-  }, [secondsLeft, syncedAt]);
+  }, [deadline, expire]);
 
+  const left = deadline === null ? null : Math.max(0, (deadline - now) / 1000);
   if (left === null) {
     return (
       <div className="timer" data-testid="timer" aria-label="Time left: not started">

@@ -17,7 +17,7 @@ export function CopyButton({ text, label = 'Copy', testId }: { text: string; lab
       area.style.opacity = '0';
       document.body.appendChild(area);
       area.select();
-      let ok = false;
+      let ok: boolean;
       try {
         ok = document.execCommand('copy');
       } catch {

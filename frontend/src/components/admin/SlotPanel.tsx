@@ -1,6 +1,7 @@
 // The selected slot: what it is, who holds it, and the experimenter's repairs — fail a lease
 // (the participant will not come back) or reopen a completed generation (redo it).
-import { useEffect, useState } from 'react';
+import { useQuery } from '@tanstack/react-query';
+import { useState } from 'react';
 import type { ActiveParticipant, GridChain, GridSlot, RepairPlan } from '../../client';
 import { chainLabel } from './ChainGrid';
 import { formatSeconds } from './ActiveTable';
@@ -25,21 +26,15 @@ export function SlotPanel({ chain, slot, participant, laterTaken, onEvents, onFa
   const [confirm, setConfirm] = useState<'fail' | 'reopen' | null>(initialConfirm);
   const [busy, setBusy] = useState(false);
   const [error, setError] = useState<string | null>(null);
-  const [plan, setPlan] = useState<RepairPlan | null>(null);
-
   // Before a completed session is rejected, the server says what it would do to the chain.
-  useEffect(() => {
-    setPlan(null);
-    if (confirm !== 'reopen' || !repairPlan) return;
-    let alive = true;
-    repairPlan(slot.id).then(
-      (p) => alive && setPlan(p),
-      (err) => alive && setError(err instanceof Error ? err.message : String(err)),
-    );
-    return () => {
-      alive = false;
-    };
-  }, [confirm, repairPlan, slot.id]);
+  const planQuery = useQuery({
+    queryKey: ['repair-plan', slot.id],
+    queryFn: () => (repairPlan as (slotId: number) => Promise<RepairPlan>)(slot.id),
+    enabled: confirm === 'reopen' && !!repairPlan,
+    retry: false,
+  });
+  const plan: RepairPlan | null = confirm === 'reopen' ? (planQuery.data ?? null) : null;
+  const planError = confirm === 'reopen' && planQuery.error ? (planQuery.error instanceof Error ? planQuery.error.message : String(planQuery.error)) : null;
 
   const act = async (what: 'fail' | 'reopen') => {
     setBusy(true);
@@ -143,9 +138,9 @@ export function SlotPanel({ chain, slot, participant, laterTaken, onEvents, onFa
           </button>
         </div>
       )}
-      {error && (
+      {(error ?? planError) && (
         <p className="alert alert-error" role="alert" data-testid="slot-error">
-          {error}
+          {error ?? planError}
         </p>
       )}
     </section>

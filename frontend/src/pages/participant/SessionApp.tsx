@@ -1,5 +1,8 @@
 // A participant's session once entered: loads the server's view and shows the page of its phase.
-import { Suspense, lazy, useCallback, useEffect, useMemo, useRef, useState } from 'react';
+import { useQuery, useQueryClient } from '@tanstack/react-query';
+import { Suspense, lazy, useCallback, useEffect, useMemo, useRef } from 'react';
+import { backoff, shouldRetry } from '../../api/query';
+import { useLatest } from '../../hooks/useLatest';
 import { participantApi } from '../../api/participant';
 import { ApiError } from '../../api/http';
 import type { SessionView } from '../../client';
@@ -24,42 +27,72 @@ interface Props {
   onAbandoned: () => void;
 }
 
+/** How long to wait before loading the session again while the server cannot be reached. */
+export const LOAD_RETRY_MS = 5000;
+
 export function SessionApp({ token, experimentId, onNotFound, onAbandoned }: Props) {
   const api = useMemo(() => participantApi(token), [token]);
-  const [session, setSessionState] = useState<SessionView | null>(null);
-  const [syncedAt, setSyncedAt] = useState(() => Date.now());
-  const [loadError, setLoadError] = useState<string | null>(null);
-  const handlers = useRef({ onNotFound, onAbandoned });
-  handlers.current = { onNotFound, onAbandoned };
+  const qc = useQueryClient();
+  const key = useMemo(() => ['session', token] as const, [token]);
+  const handlers = useLatest({ onNotFound, onAbandoned });
 
-  const setSession = useCallback((view: SessionView) => {
-    setSessionState(view);
-    setSyncedAt(Date.now());
-    if (view.status === 'abandoned') handlers.current.onAbandoned();
-  }, []);
+  // The server's view of the session, through TanStack Query: the first load is retried with
+  // backoff (up to every 5 s) while the server cannot be reached; a 4xx is final (401: the
+  // session is not found). Every answer that carries the view replaces it (setSession).
+  const query = useQuery({
+    queryKey: key,
+    queryFn: () => api.getSession(),
+    retry: shouldRetry(Infinity),
+    retryDelay: (attempt) => Math.min(LOAD_RETRY_MS, backoff(attempt)),
+    staleTime: Infinity,
+    refetchOnWindowFocus: false,
+    refetchOnReconnect: false,
+  });
+  const session = query.data ?? null;
+  const syncedAt = query.dataUpdatedAt;
 
-  // Set below, once `refresh` exists: a 409 "expired" means the session ended meanwhile (a
-  // deadline passed, or the experimenter ended it), so the page of its end is shown.
+  const setSession = useCallback(
+    (view: SessionView) => {
+      qc.setQueryData(key, view);
+    },
+    [qc, key],
+  );
+
+  // A 409 "expired" means the session ended meanwhile (a deadline passed, or the experimenter
+  // ended it): read it again, so that the page of its end is shown. Set after each render.
   const onExpired = useRef<() => void>(() => undefined);
-  const problem = useCallback((err: unknown): string => {
-    if (err instanceof ApiError && err.status === 401) handlers.current.onNotFound();
-    if (err instanceof ApiError && err.status === 409 && (err.body as { code?: string } | undefined)?.code === 'expired') onExpired.current();
-    return messageOf(err);
-  }, []);
+  const problem = useCallback(
+    (err: unknown): string => {
+      if (err instanceof ApiError && err.status === 401) handlers.current.onNotFound();
+      if (err instanceof ApiError && err.status === 409 && (err.body as { code?: string } | undefined)?.code === 'expired') onExpired.current();
+      return messageOf(err);
+    },
+    [handlers],
+  );
 
+  /** Read the session again now (once, no retries): the view, or null after an error. */
   const refresh = useCallback(async () => {
     try {
-      const view = await api.getSession();
-      setSession(view);
-      setLoadError(null);
-      return view;
+      return await qc.fetchQuery({ queryKey: key, queryFn: () => api.getSession(), staleTime: 0, retry: false });
     } catch (err) {
-      setLoadError(problem(err));
+      problem(err);
       return null;
     }
-  }, [api, setSession, problem]);
+  }, [qc, key, api, problem]);
+  useEffect(() => {
+    onExpired.current = () => void refresh();
+  }, [refresh]);
 
-  onExpired.current = () => void refresh();
+  // The first load failed for good (4xx): a 401 shows "session not found".
+  const loadFailure = query.error ?? query.failureReason;
+  useEffect(() => {
+    if (query.error) problem(query.error);
+  }, [query.error, problem]);
+  // A session that ended early (however its view arrived): the entry page says how.
+  useEffect(() => {
+    if (session?.status === 'abandoned') handlers.current.onAbandoned();
+  }, [session?.status, handlers]);
+  const loadError = loadFailure ? messageOf(loadFailure) : null;
 
   const log = useCallback(
     (kind: UiEventKind, payload: Record<string, unknown> = {}) => {
@@ -69,17 +102,6 @@ export function SessionApp({ token, experimentId, onNotFound, onAbandoned }: Pro
     },
     [api],
   );
-
-  useEffect(() => {
-    void refresh();
-  }, [refresh]);
-
-  // Retry a failed first load (the server may be restarting).
-  useEffect(() => {
-    if (session || !loadError) return;
-    const t = setTimeout(() => void refresh(), 5000);
-    return () => clearTimeout(t);
-  }, [session, loadError, refresh]);
 
   const phase = session?.phase;
   const active = session?.status === 'active' && phase !== 'done';
@@ -93,8 +115,7 @@ export function SessionApp({ token, experimentId, onNotFound, onAbandoned }: Pro
         if (hb.phase !== phase) {
           void refresh();
         } else if (hb.seconds_left !== null) {
-          setSessionState((s) => (s ? { ...s, seconds_left: hb.seconds_left } : s));
-          setSyncedAt(Date.now());
+          qc.setQueryData<SessionView>(key, (s) => (s ? { ...s, seconds_left: hb.seconds_left } : s));
         }
       } catch (err) {
         if (err instanceof ApiError && err.status === 409) void refresh();
@@ -103,7 +124,7 @@ export function SessionApp({ token, experimentId, onNotFound, onAbandoned }: Pro
     };
     const t = setInterval(() => void beat(), HEARTBEAT_MS);
     return () => clearInterval(t);
-  }, [api, active, phase, refresh, problem]);
+  }, [api, active, phase, refresh, problem, qc, key]);
 
   // Page visibility and window size, for the dataset.
   useEffect(() => {

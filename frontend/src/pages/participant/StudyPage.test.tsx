@@ -101,6 +101,24 @@ describe('entry from a Prolific link', () => {
     expect(n).toBe(2);
   }, 10_000);
 
+  it('says the server cannot be reached, retries with backoff, and enters once it answers', async () => {
+    let n = 0;
+    fakeFetch({
+      'POST /api/experiments/exp1/enter': () => {
+        n += 1;
+        if (n <= 2) return { status: 503, json: { detail: 'the database is not reachable' } };
+        return { json: { status: 'session', message: '', token: 'tok3', session_id: 3, resumed: false } };
+      },
+      'GET /api/session': () => ({ json: sessionView() }),
+      'POST /api/session/events': () => ({ json: { ok: true } }),
+    });
+    renderAt(LINK);
+    expect(await screen.findByTestId('offline-page')).toHaveTextContent('The database is not reachable');
+    // Retries after 0.5 s, then 1 s: the consent page follows without a reload.
+    expect(await screen.findByTestId('consent-page', {}, { timeout: 5000 })).toBeInTheDocument();
+    expect(n).toBe(3);
+  }, 10_000);
+
   it('shows the no-place page with its completion code', async () => {
     fakeFetch({
       'POST /api/experiments/exp1/enter': () => ({

@@ -1,9 +1,11 @@
 // /study/:experimentId?PROLIFIC_PID=…&STUDY_ID=…&SESSION_ID=… — entry from a Prolific link.
-import { useCallback, useEffect, useRef, useState } from 'react';
+import { useQuery } from '@tanstack/react-query';
+import { useEffect, useRef, useState } from 'react';
 import { useParams, useSearchParams } from 'react-router';
 import { enter } from '../../api/participant';
 import { ApiError } from '../../api/http';
-import type { EnterBody } from '../../client';
+import { backoff, QueryProvider, shouldRetry } from '../../api/query';
+import type { EnterBody, EnterResponse } from '../../client';
 import { LoadingPage, MessagePage, Spinner } from '../../components/MessagePage';
 import { CompletionCode } from '../../components/CompletionCode';
 import { SessionApp } from './SessionApp';
@@ -31,72 +33,93 @@ export function linkParams(search: URLSearchParams): EnterBody | null {
   return Object.values(body).every((v) => ID.test(v)) ? body : null;
 }
 
+/** How long to wait before entering again after the server could not be reached. */
+export const OFFLINE_RETRY_MS = 10_000;
+
+/** The server's answer to entering, with when this browser started waiting for a place. */
+interface Entered {
+  answer: EnterResponse;
+  since: number | null;
+}
+
+/** What the entry page shows for the server's answer (or for the error of the last try). */
+export function entryOf(entered: Entered | undefined, problem: unknown): Entry {
+  if (!entered) {
+    if (problem instanceof ApiError && (problem.status === 404 || problem.status === 422)) return { kind: 'invalid', reason: problem.detail };
+    if (problem) return { kind: 'offline', message: messageOf(problem) };
+    return { kind: 'loading' };
+  }
+  const r = entered.answer;
+  if (r.status === 'session') return { kind: 'session', token: r.token };
+  const code = r.completion_code ?? null;
+  const url = r.redirect_url ?? null;
+  if (r.status === 'wait') {
+    const since = entered.since ?? Date.now();
+    // Waited too long: no place became free in time (the server's code pays for the time).
+    if ((Date.now() - since) / 1000 >= MAX_WAIT_SECONDS) return { kind: 'closed', status: 'no_place', message: 'no place became free in time', code, url };
+    return { kind: 'wait', message: r.message, retryAfter: Math.max(3, r.retry_after ?? 15), since, code, url };
+  }
+  return { kind: 'closed', status: r.status, message: r.message, code, url };
+}
+
+/** The entry page has its own query cache (the session's searches use it too). */
 export function StudyPage() {
+  return (
+    <QueryProvider>
+      <StudyEntry />
+    </QueryProvider>
+  );
+}
+
+function StudyEntry() {
   const { experimentId = '' } = useParams();
   const [search] = useSearchParams();
   const ids = linkParams(search);
   // An experimenter's preview link (`?pilot=TOKEN` from the console): the session exists already.
   const pilot = search.get('pilot');
-  const [entry, setEntry] = useState<Entry>({ kind: 'loading' });
-  const waitingSince = useRef<number | null>(null);
   const pid = ids?.PROLIFIC_PID ?? '';
   const idKey = ids ? `${ids.PROLIFIC_PID}|${ids.STUDY_ID}|${ids.SESSION_ID}` : '';
-
-  const doEnter = useCallback(async () => {
-    if (!ids || !ID.test(experimentId)) return;
-    try {
-      const r = await enter(experimentId, ids);
-      if (r.status === 'session') {
-        storeToken(experimentId, ids.PROLIFIC_PID, r.token);
-        waitingSince.current = null;
-        setEntry({ kind: 'session', token: r.token });
-      } else if (r.status === 'wait') {
-        const since = waitingSince.current ?? Date.now();
-        waitingSince.current = since;
-        if ((Date.now() - since) / 1000 >= MAX_WAIT_SECONDS) {
-          setEntry({ kind: 'closed', status: 'no_place', message: 'no place became free in time', code: r.completion_code ?? null, url: r.redirect_url ?? null });
-        } else {
-          setEntry({ kind: 'wait', message: r.message, retryAfter: Math.max(3, r.retry_after ?? 15), since, code: r.completion_code ?? null, url: r.redirect_url ?? null });
-        }
-      } else {
-        setEntry({ kind: 'closed', status: r.status, message: r.message, code: r.completion_code ?? null, url: r.redirect_url ?? null });
-      }
-    } catch (err) {
-      if (err instanceof ApiError && (err.status === 404 || err.status === 422)) {
-        setEntry({ kind: 'invalid', reason: err.detail });
-      } else {
-        setEntry({ kind: 'offline', message: messageOf(err) });
-      }
-    }
-    // eslint-disable-next-line react-hooks/exhaustive-deps
-  }, [experimentId, idKey]);
+  const valid = ID.test(experimentId);
+  const [notFound, setNotFound] = useState(false);
+  const waitingSince = useRef<number | null>(null);
 
   // Always enter: the server answers the same PID with the same session (so a refresh
   // resumes), and a token stored in this browser for someone else can never be shown.
-  useEffect(() => {
-    if (pilot && ID.test(experimentId)) {
-      setEntry({ kind: 'session', token: pilot });
-      return;
-    }
-    if (!ids) {
-      setEntry({ kind: 'invalid', reason: 'the link is missing PROLIFIC_PID, STUDY_ID or SESSION_ID' });
-      return;
-    }
-    if (!ID.test(experimentId)) {
-      setEntry({ kind: 'invalid', reason: 'the study in the link is not valid' });
-      return;
-    }
-    void doEnter();
-    // eslint-disable-next-line react-hooks/exhaustive-deps
-  }, [experimentId, idKey, pilot]);
+  // TanStack Query retries: while waiting for a place every retry_after seconds; after a
+  // network error or a 5xx with backoff up to 10 s; a 4xx is final (the link is not valid).
+  const entered = useQuery({
+    queryKey: ['enter', experimentId, idKey],
+    enabled: !!ids && valid && !pilot,
+    queryFn: async (): Promise<Entered> => {
+      const answer = await enter(experimentId, ids as EnterBody);
+      if (answer.status === 'session') {
+        storeToken(experimentId, pid, answer.token);
+        waitingSince.current = null;
+      } else if (answer.status === 'wait') {
+        waitingSince.current ??= Date.now();
+      }
+      return { answer, since: waitingSince.current };
+    },
+    refetchInterval: (q) => {
+      const a = q.state.data?.answer;
+      return a?.status === 'wait' ? Math.max(3, a.retry_after ?? 15) * 1000 : false;
+    },
+    refetchIntervalInBackground: true,
+    refetchOnWindowFocus: false,
+    refetchOnReconnect: false,
+    staleTime: Infinity,
+    retry: shouldRetry(Infinity),
+    retryDelay: (attempt) => Math.min(OFFLINE_RETRY_MS, backoff(attempt)),
+  });
 
-  // Waiting: try again every retry_after seconds.
-  useEffect(() => {
-    if (entry.kind !== 'wait' && entry.kind !== 'offline') return;
-    const seconds = entry.kind === 'wait' ? entry.retryAfter : 10;
-    const t = setTimeout(() => void doEnter(), seconds * 1000);
-    return () => clearTimeout(t);
-  }, [entry, doEnter]);
+  let entry: Entry;
+  if (pilot && valid) entry = notFound ? { kind: 'not_found' } : { kind: 'session', token: pilot };
+  else if (!ids) entry = { kind: 'invalid', reason: 'the link is missing PROLIFIC_PID, STUDY_ID or SESSION_ID' };
+  else if (!valid) entry = { kind: 'invalid', reason: 'the study in the link is not valid' };
+  else if (notFound) entry = { kind: 'not_found' };
+  else entry = entryOf(entered.data, entered.error ?? entered.failureReason);
+  // A session that ended (abandoned) is entered again: the server then answers "expired".
+  const { refetch } = entered;
 
   switch (entry.kind) {
     case 'loading':
@@ -132,12 +155,12 @@ export function StudyPage() {
             experimentId={experimentId}
             onNotFound={() => {
               storeToken(experimentId, pid, null);
-              setEntry({ kind: 'not_found' });
+              setNotFound(true);
             }}
             onAbandoned={() => {
               if (pilot) return; // a pilot's end is shown by SessionApp itself
               storeToken(experimentId, pid, null);
-              void doEnter(); // the server answers "expired" with the code to show
+              void refetch(); // the server answers "expired" with the code to show
             }}
           />
         </>

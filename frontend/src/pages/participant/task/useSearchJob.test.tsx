@@ -1,7 +1,10 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
 import { act, renderHook } from '@testing-library/react';
+import type { ReactNode } from 'react';
+import { QueryProvider } from '../../../api/query';
 import { useElapsed, useSearchJob, POLL_MS } from './useSearchJob';
 import type { JobView } from '../../../client';
+import { ApiError } from '../../../api/http';
 
 const job = (over: Partial<JobView> = {}): JobView => ({
   id: 'j1',
@@ -14,6 +17,13 @@ const job = (over: Partial<JobView> = {}): JobView => ({
   ...over,
 });
 
+const wrapper = ({ children }: { children: ReactNode }) => <QueryProvider>{children}</QueryProvider>;
+
+const flush = () =>
+  act(async () => {
+    await vi.advanceTimersByTimeAsync(5);
+  });
+
 describe('following a search job', () => {
   beforeEach(() => vi.useFakeTimers());
   afterEach(() => vi.useRealTimers());
@@ -22,20 +32,21 @@ describe('following a search job', () => {
     const views = [job({ status: 'running', elapsed: 0.3 }), job({ status: 'running', elapsed: 0.6 }), job({ status: 'solved', elapsed: 0.8, result: { status: 'solved', actions: ['input wood'], tree: null } })];
     const getJob = vi.fn(async () => views.shift()!);
     const onFinal = vi.fn();
-    const { result } = renderHook(() => useSearchJob({ api: { getJob, cancelJob: vi.fn() }, onFinal, onError: vi.fn() }));
+    const { result } = renderHook(() => useSearchJob({ api: { getJob, cancelJob: vi.fn() }, onFinal, onError: vi.fn() }), { wrapper });
     act(() => result.current.track(job()));
     expect(result.current.running).toBe(true);
     for (let i = 0; i < 3; i++) {
       await act(async () => {
-        vi.advanceTimersByTime(POLL_MS);
+        await vi.advanceTimersByTimeAsync(POLL_MS);
       });
     }
+    await flush(); // TanStack Query hands a fetched value to React on a 0 ms timer
     expect(getJob).toHaveBeenCalledTimes(3);
     expect(result.current.job?.view.status).toBe('solved');
     expect(result.current.running).toBe(false);
     expect(onFinal).toHaveBeenCalledTimes(1);
     await act(async () => {
-      vi.advanceTimersByTime(POLL_MS * 4);
+      await vi.advanceTimersByTimeAsync(POLL_MS * 4);
     });
     expect(getJob).toHaveBeenCalledTimes(3);
   });
@@ -48,7 +59,7 @@ describe('following a search job', () => {
       return job({ status: 'running', cancel_requested: true });
     });
     const onFinal = vi.fn();
-    const { result } = renderHook(() => useSearchJob({ api: { getJob, cancelJob }, onFinal, onError: vi.fn() }));
+    const { result } = renderHook(() => useSearchJob({ api: { getJob, cancelJob }, onFinal, onError: vi.fn() }), { wrapper });
     act(() => result.current.track(job({ status: 'running' })));
     await act(async () => {
       await result.current.cancel();
@@ -56,15 +67,44 @@ describe('following a search job', () => {
     expect(cancelJob).toHaveBeenCalledWith('j1');
     expect(result.current.cancelling).toBe(true);
     await act(async () => {
-      vi.advanceTimersByTime(POLL_MS);
+      await vi.advanceTimersByTimeAsync(POLL_MS);
     });
+    await flush();
     expect(result.current.job?.view.status).toBe('cancelled');
     expect(result.current.cancelling).toBe(false);
     expect(onFinal).toHaveBeenCalledTimes(1);
   });
 
+  it('keeps following through network errors, slower, and stops with an error when the job is gone', async () => {
+    const answers: (JobView | ApiError)[] = [new ApiError(0, 'offline'), new ApiError(0, 'offline'), job({ status: 'running' }), new ApiError(404, 'no such job')];
+    const getJob = vi.fn(async () => {
+      const a = answers.shift()!;
+      if (a instanceof ApiError) throw a;
+      return a;
+    });
+    const onError = vi.fn();
+    const { result } = renderHook(() => useSearchJob({ api: { getJob, cancelJob: vi.fn() }, onFinal: vi.fn(), onError }), { wrapper });
+    act(() => result.current.track(job({ status: 'running' })));
+    await act(async () => {
+      await vi.advanceTimersByTimeAsync(POLL_MS); // first poll: offline
+    });
+    expect(getJob).toHaveBeenCalledTimes(1);
+    await act(async () => {
+      await vi.advanceTimersByTimeAsync(POLL_MS); // the retry waits 2 × POLL_MS, not one
+    });
+    expect(getJob).toHaveBeenCalledTimes(1);
+    await act(async () => {
+      await vi.advanceTimersByTimeAsync(POLL_MS * 6);
+    });
+    await flush();
+    expect(getJob.mock.calls.length).toBeGreaterThanOrEqual(4);
+    expect(onError).toHaveBeenCalledTimes(1);
+    expect((onError.mock.calls[0][0] as ApiError).status).toBe(404);
+    expect(result.current.job).toBeNull();
+  });
+
   it('ticks the elapsed time locally between polls', () => {
-    const { result: jobs } = renderHook(() => useSearchJob({ api: { getJob: vi.fn(() => new Promise<JobView>(() => {})), cancelJob: vi.fn() }, onFinal: vi.fn(), onError: vi.fn() }));
+    const { result: jobs } = renderHook(() => useSearchJob({ api: { getJob: vi.fn(() => new Promise<JobView>(() => {})), cancelJob: vi.fn() }, onFinal: vi.fn(), onError: vi.fn() }), { wrapper });
     act(() => jobs.current.track(job({ status: 'running', elapsed: 2 })));
     const { result, rerender } = renderHook(() => useElapsed(jobs.current.job));
     expect(result.current).toBeCloseTo(2, 1);

@@ -1,11 +1,16 @@
-// A DS/NP search job, followed live: submitted, polled every ~250 ms until it is final, and
-// cancellable. Elapsed time ticks locally between polls.
+// A DS/NP search job, followed live through TanStack Query: polled every ~250 ms until it is
+// final, retried with a growing delay while the network hiccups (a 401/404 ends it: the job
+// or the session is gone), and cancellable. Elapsed time ticks locally between polls.
+import { useQuery, useQueryClient } from '@tanstack/react-query';
 import { useCallback, useEffect, useRef, useState } from 'react';
 import { ApiError } from '../../../api/http';
 import type { ParticipantApi } from '../../../api/participant';
 import { FINAL_JOB_STATUSES, type JobView } from '../../../client';
+import { useLatest } from '../../../hooks/useLatest';
 
 export const POLL_MS = 250;
+/** The longest wait between polls while the server cannot be reached. */
+export const MAX_POLL_MS = 2000;
 
 export function isFinal(job: Pick<JobView, 'status'> | null | undefined): boolean {
   return !!job && FINAL_JOB_STATUSES.includes(job.status);
@@ -26,72 +31,81 @@ interface Options {
   onError: (err: unknown) => void;
 }
 
+/** A job that no longer exists for this session: stop following it. */
+const gone = (err: unknown) => err instanceof ApiError && (err.status === 404 || err.status === 401);
+
+export const jobKey = (id: string) => ['job', id] as const;
+
 export function useSearchJob({ api, onFinal, onError }: Options) {
-  const [job, setJob] = useState<TrackedJob | null>(null);
+  const qc = useQueryClient();
+  const [tracked, setTracked] = useState<{ id: string; first: JobView; at: number; before?: Record<string, number> } | null>(null);
   const [cancelling, setCancelling] = useState(false);
-  const cb = useRef({ onFinal, onError });
-  cb.current = { onFinal, onError };
-  const id = job?.view.id;
+  const callbacks = useLatest({ onFinal, onError });
+  const id = tracked?.id ?? '';
+
+  const query = useQuery({
+    queryKey: jobKey(id),
+    queryFn: () => api.getJob(id),
+    enabled: !!tracked,
+    initialData: tracked?.first,
+    initialDataUpdatedAt: tracked?.at,
+    // The first read is the view `track` was given; poll from there until final.
+    staleTime: POLL_MS,
+    refetchInterval: (q) => (isFinal(q.state.data) || gone(q.state.error) ? false : POLL_MS),
+    refetchIntervalInBackground: true,
+    refetchOnWindowFocus: false,
+    retry: (_failures, err) => !gone(err),
+    // TanStack counts failures from 0: the first retry waits 2 × POLL_MS, then 3 ×, … up to MAX_POLL_MS.
+    retryDelay: (failures) => Math.min(MAX_POLL_MS, POLL_MS * (2 + failures)),
+  });
+
+  // A job that is gone (404/401) is no longer shown; onError below says why.
+  const lost = gone(query.error);
+  const view = tracked && !lost ? (query.data ?? tracked.first) : null;
+  const job: TrackedJob | null = tracked && view ? { view, readAt: Math.max(query.dataUpdatedAt, tracked.at), before: tracked.before } : null;
   const running = !!job && !isFinal(job.view);
 
+  // Report a final state once per job, and a job that is gone.
+  const reported = useRef<string | null>(null);
+  const status = view?.status;
   useEffect(() => {
-    if (!id || !running) return;
-    let stop = false;
-    let timer: ReturnType<typeof setTimeout> | undefined;
-    let failures = 0;
-    const poll = async () => {
-      try {
-        const view = await api.getJob(id);
-        if (stop) return;
-        failures = 0;
-        setJob((j) => (j && j.view.id === id ? { ...j, view, readAt: Date.now() } : j));
-        if (isFinal(view)) {
-          setCancelling(false);
-          cb.current.onFinal(view);
-          return;
-        }
-      } catch (err) {
-        if (stop) return;
-        if (err instanceof ApiError && (err.status === 404 || err.status === 401)) {
-          cb.current.onError(err);
-          setJob(null);
-          return;
-        }
-        failures += 1; // the network hiccuped: keep polling, a little slower
-      }
-      timer = setTimeout(() => void poll(), Math.min(2000, POLL_MS * (1 + failures)));
-    };
-    timer = setTimeout(() => void poll(), POLL_MS);
-    return () => {
-      stop = true;
-      clearTimeout(timer);
-    };
-  }, [api, id, running]);
+    if (!tracked || !view || !isFinal(view) || reported.current === tracked.id) return;
+    reported.current = tracked.id;
+    callbacks.current.onFinal(view);
+  }, [tracked, view, status, callbacks]);
+  const error = query.error;
+  useEffect(() => {
+    if (error && gone(error)) callbacks.current.onError(error);
+  }, [error, callbacks]);
+  const isCancelling = cancelling && running;
 
-  const track = useCallback((view: JobView, before?: Record<string, number>) => {
-    setCancelling(false);
-    setJob({ view, readAt: Date.now(), before });
-  }, []);
+  const track = useCallback(
+    (first: JobView, before?: Record<string, number>) => {
+      setCancelling(false);
+      qc.removeQueries({ queryKey: jobKey(first.id) });
+      reported.current = null;
+      setTracked({ id: first.id, first, at: Date.now(), before });
+    },
+    [qc],
+  );
 
-  const cancel = useCallback(async () => {
+  const cancel = async () => {
     if (!job || isFinal(job.view)) return;
     setCancelling(true);
     try {
-      const view = await api.cancelJob(job.view.id);
-      setJob((j) => (j && j.view.id === view.id ? { ...j, view, readAt: Date.now() } : j));
-      if (isFinal(view)) {
-        setCancelling(false);
-        cb.current.onFinal(view);
-      }
+      const v = await api.cancelJob(job.view.id);
+      qc.setQueryData(jobKey(v.id), v);
     } catch (err) {
       setCancelling(false);
-      cb.current.onError(err);
+      callbacks.current.onError(err);
     }
-  }, [api, job]);
+  };
 
-  const dismiss = useCallback(() => setJob((j) => (j && isFinal(j.view) ? null : j)), []);
+  const dismiss = () => {
+    if (job && isFinal(job.view)) setTracked(null);
+  };
 
-  return { job, running, cancelling, track, cancel, dismiss };
+  return { job, running, cancelling: isCancelling, track, cancel, dismiss };
 }
 
 /** Elapsed seconds of a job, ticking locally while it runs. */

@@ -2,6 +2,7 @@
 // concurrency: every save names the revision it was based on, and a 409 means another tab or
 // window saved in between, so this one must reload before it may save again.
 import { useCallback, useEffect, useRef, useState } from 'react';
+import { useLatest } from '../../../hooks/useLatest';
 import { ApiError } from '../../../api/http';
 import type { ParticipantApi } from '../../../api/participant';
 import type { SerializedWorkspace } from '../../../blockly/program';
@@ -27,8 +28,9 @@ export function useWorkspaceSaver({ api, initialRev, read, onConflict, delayMs =
   const blocked = useRef(false);
   const timer = useRef<ReturnType<typeof setTimeout> | undefined>(undefined);
   const [status, setStatus] = useState<SaveStatus>('saved');
-  const opts = useRef({ api, read, onConflict, delayMs });
-  opts.current = { api, read, onConflict, delayMs };
+  const opts = useLatest({ api, read, onConflict, delayMs });
+  /** flush, for the retry timer that flush itself sets (set after each render). */
+  const again = useRef<() => void>(() => {});
 
   const flush = useCallback(async (keepalive = false): Promise<void> => {
     clearTimeout(timer.current);
@@ -61,11 +63,13 @@ export function useWorkspaceSaver({ api, initialRev, read, onConflict, delayMs =
       inFlight.current = false;
       if (dirty.current && !blocked.current) {
         clearTimeout(timer.current);
-        timer.current = setTimeout(() => void flush(), retryMs);
+        timer.current = setTimeout(() => again.current(), retryMs);
       }
     }
-    // eslint-disable-next-line react-hooks/exhaustive-deps
-  }, []);
+  }, [opts]);
+  useEffect(() => {
+    again.current = () => void flush();
+  }, [flush]);
 
   /** An edit happened: save after a short quiet period. */
   const markDirty = useCallback(() => {
@@ -74,7 +78,7 @@ export function useWorkspaceSaver({ api, initialRev, read, onConflict, delayMs =
     setStatus((s) => (s === 'saving' ? s : 'pending'));
     clearTimeout(timer.current);
     timer.current = setTimeout(() => void flush(), opts.current.delayMs);
-  }, [flush]);
+  }, [flush, opts]);
 
   /** After reloading the workspace from the server: its revision, nothing left to save. */
   const reset = useCallback((newRev: number) => {
