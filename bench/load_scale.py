@@ -197,7 +197,7 @@ def write(outcome: Outcome, extra: dict[str, Any], args: argparse.Namespace) -> 
     about = (__doc__ or "").split("\n\nRun:")[0].split("\n", 1)[1].strip()
     text = "\n".join(
         [
-            f"## Scaled out: {args.participants} participants, "
+            f"## 12. Scaled out: {args.participants} participants, "
             f"{args.api_processes} API processes, {args.worker_processes} RQ workers",
             "",
             markdown_table(("", ""), facts),

@@ -29,7 +29,14 @@ BENCHMARKS: tuple[str, ...] = (
 )
 # Sections written by scripts that run_all does not start (they need a server, a browser or
 # minutes of their own): included in RESULTS.md when their results exist.
-EXTERNAL: tuple[str, ...] = ("job_latency", "load_api", "frontend", "session_view")
+EXTERNAL: tuple[str, ...] = (
+    "job_latency",
+    "load_api",
+    "frontend",
+    "session_view",
+    "load_scale",
+    "scale_out",
+)
 QUICK_FLAG = {name: ["--quick"] for name in BENCHMARKS if name != "memory"}
 OBSERVATIONS = RESULTS_DIR / "observations.md"  # written by hand after reading the figures
 
