@@ -38,6 +38,7 @@ test: test-backend test-frontend test-e2e
 test-backend: $(STAMP) redis deploy-tools
 	$(VENV)/bin/ruff check backend bench
 	$(VENV)/bin/ruff format --check backend bench
+	cd backend && ../$(VENV)/bin/mypy  # config in backend/pyproject.toml: 0 errors
 	cd backend && ../$(PY) -m pytest
 
 # The planner-queue tests use the Redis at 127.0.0.1:6379 (databases 1-4) and start
@@ -72,6 +73,7 @@ test-e2e: $(STAMP) frontend
 lint: $(STAMP) lint-frontend
 	$(VENV)/bin/ruff check backend bench
 	$(VENV)/bin/ruff format --check backend bench
+	cd backend && ../$(VENV)/bin/mypy  # config in backend/pyproject.toml: 0 errors
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py

@@ -148,11 +148,11 @@ class BodyGuard:
         if body:
             content_type = headers.get(b"content-type", b"").decode("latin-1")
             if not _is_json(content_type):
-                message = (
+                problem = (
                     f"the body must be JSON (Content-Type: application/json), not "
                     f"{content_type or 'untyped'}"
                 )
-                await self._refuse(scope, receive, send, 415, message)
+                await self._refuse(scope, receive, send, 415, problem)
                 return
             try:
                 loads_strict(body)

@@ -45,6 +45,7 @@ class SystemName(StrEnum):
 
 # The registered proposers (natprog.planning.proposers), as the CLI's choices.
 ProposerName = StrEnum("ProposerName", {name: name for name in proposer_names()})  # type: ignore[misc]
+DEFAULT_PROPOSER = ProposerName("distance")
 
 
 app = typer.Typer(

@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from natprog.cli.common import (
+    DEFAULT_PROPOSER,
     DEFAULT_TIMEOUT,
     EXIT_CANCELLED,
     EXIT_NEGATIVE,
@@ -75,7 +76,7 @@ def solve_command(
     ] = None,
     proposer: Annotated[
         ProposerName, typer.Option("--proposer", help="How the outer beam ranks entries.")
-    ] = ProposerName.distance,
+    ] = DEFAULT_PROPOSER,
     timeout: Annotated[
         float | None,
         typer.Option(

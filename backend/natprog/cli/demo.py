@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.text import Text
 
 from natprog.cli.common import (
+    DEFAULT_PROPOSER,
     EXIT_CANCELLED,
     EXIT_NEGATIVE,
     ProposerName,
@@ -130,7 +131,7 @@ def _load_model_visibly(console: Console) -> None:
 def demo_command(
     proposer: Annotated[
         ProposerName, typer.Option("--proposer", help="Outer proposer used by NP.")
-    ] = ProposerName.distance,
+    ] = DEFAULT_PROPOSER,
 ) -> None:
     """Teach NP a curriculum under one book, then watch it adapt to a different book."""
     out = stdout()
@@ -144,7 +145,7 @@ def demo_command(
             f"A teacher asks for each item {DEMO_GOAL} needs, simplest first "
             f"({len(lessons)} requests, {proposer.value} proposer, {DEMO_TIMEOUT:g} s limit each)."
         )
-        if proposer is ProposerName.distance:
+        if proposer == "distance":
             _load_model_visibly(out)
         out.print(_DEMO_HEADER, style="dim", soft_wrap=True)
         for item in lessons:

@@ -171,7 +171,7 @@ class LocalProcessRunner:
     def stats(self) -> dict[str, Any]:
         """Pool health for an admin page: per-worker pid, RSS and job, queue and counters."""
         with self._lock:
-            workers = [
+            workers: list[dict[str, Any]] = [
                 {
                     "slot": w.slot,
                     "pid": w.pid,

@@ -181,7 +181,12 @@ def random_case(seed: int, system: str | None = None) -> Case:
     goals = _goal_pool(rng, b)
     make = random_np_library if system == "np" else random_ds_library
     library = make(rng, b, goals)
-    family = _slot_family(rng, b, library) if system == "np" and rng.random() < 0.4 else None
+    np_library = library if isinstance(library, NPLibrary) else None
+    family = (
+        _slot_family(rng, b, np_library)
+        if np_library is not None and system == "np" and rng.random() < 0.4
+        else None
+    )
     goal = family or (goals[0] if rng.random() < 0.5 else rng.choice(goals))
     hints = sorted({e.hint for e in library.entries})
     similarity = {h: round(rng.random(), 3) for h in hints if rng.random() < 0.8}

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import gc
 from collections.abc import Callable, Iterator, Mapping
-from typing import Literal
+from typing import Literal, cast
 
 from natprog.craftlite import Failure, RecipeBook, State, apply, item_id, require_craftable
 from natprog.craftlite.items import N_ITEMS, RAW_IDS
@@ -258,10 +258,11 @@ class Search:
             if is_input and last:
                 continue
             crafted_input = is_input and element not in RAW_IDS
+            item = cast(int, element) if is_input else -1  # an input's item id
             nxt: dict[State, _Path] = {}
             for state, path in frontier.items():
                 if is_input and (
-                    len(state.slots) == 2 or (crafted_input and state.counts[element] == 0)
+                    len(state.slots) == 2 or (crafted_input and state.counts[item] == 0)
                 ):
                     continue
                 for end, realised in self._apply(element, state, goal):

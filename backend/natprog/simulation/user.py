@@ -112,6 +112,7 @@ class SimulatedSession:
             return False
         before = self.state
         self.state = run(self.ctx.book, self.state, result.action_codes)
+        assert result.tree is not None  # a solved search has its plan
         self.library.learn(result.tree)
         for goal in self.ctx.goals:
             if goal not in self.result.built and self.state.count(goal) > before.count(goal):

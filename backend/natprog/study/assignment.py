@@ -33,7 +33,14 @@ from natprog.study import events
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict, Invalid, NotFound
 from natprog.study.sessions import ENDED, end_code
-from natprog.study.states import ExperimentStatus, LibraryStatus, Phase, SessionStatus, SlotStatus
+from natprog.study.states import (
+    Condition,
+    ExperimentStatus,
+    LibraryStatus,
+    Phase,
+    SessionStatus,
+    SlotStatus,
+)
 
 PROLIFIC_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 WAIT_SECONDS = 15
@@ -77,15 +84,22 @@ def _free_slot(db: Session, experiment: Experiment) -> tuple[Slot | None, bool]:
     # Plain columns, not Slot objects: every entry reads every slot of the experiment, under
     # the experiment's lock, and loading them as ORM objects took most of an entry's time.
     rows = db.execute(
-        select(Slot.id, Slot.chain_id, Slot.generation, Slot.status, Chain.condition, Batch.index)
+        select(
+            Slot.id,
+            Slot.chain_id,
+            Slot.generation,
+            Slot.status,
+            Chain.condition,
+            Batch.index.label("batch_index"),  # Row.index is a tuple method to a type checker
+        )
         .join(Chain, Chain.id == Slot.chain_id)
         .join(Batch, Batch.id == Chain.batch_id)
         .where(Slot.experiment_id == experiment.id, Slot.status != SlotStatus.COMPLETED)
         .order_by(Slot.chain_id, Slot.generation)
     ).all()
-    lowest: dict[int, tuple[Any, str, int]] = {}
+    lowest: dict[int, tuple[Any, Condition, int]] = {}
     for row in rows:
-        lowest.setdefault(row.chain_id, (row, row.condition, row.index))
+        lowest.setdefault(row.chain_id, (row, row.condition, row.batch_index))
     per_condition = Counter(
         dict(
             db.execute(

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from datetime import datetime, timedelta
+from typing import Any
 
-from sqlalchemy import or_, select, update
+from sqlalchemy import CursorResult, Result, or_, select, update
 from sqlalchemy.orm import Session
 
 from natprog.db.models import PlannerJob, StudySession, utcnow
@@ -27,6 +28,12 @@ STALE = 3.0
 LOST = "the search was lost: the process running it stopped"
 
 
+def _rowcount(result: Result[Any]) -> int:
+    """Rows an UPDATE changed (Session.execute is typed as returning any Result)."""
+    assert isinstance(result, CursorResult)
+    return result.rowcount
+
+
 def beat(db: Session, owner: str, job_ids: Iterable[str] | None = None) -> int:
     """Refresh the heartbeat of `owner`'s unfinished jobs (only `job_ids`, if given)."""
     query = update(PlannerJob).where(PlannerJob.owner == owner, PlannerJob.status.in_(ACTIVE_JOB))
@@ -35,7 +42,7 @@ def beat(db: Session, owner: str, job_ids: Iterable[str] | None = None) -> int:
         if not ids:
             return 0
         query = query.where(PlannerJob.id.in_(ids))
-    n = db.execute(query.values(heartbeat_at=utcnow())).rowcount
+    n = _rowcount(db.execute(query.values(heartbeat_at=utcnow())))
     db.commit()
     return n
 
@@ -48,15 +55,17 @@ def claim(db: Session, job_id: str, owner: str) -> bool:
     while it waited is finished as cancelled here instead of being run.
     """
     now = utcnow()
-    won = db.execute(
-        update(PlannerJob)
-        .where(
-            PlannerJob.id == job_id,
-            PlannerJob.status == JobStatus.QUEUED,
-            PlannerJob.cancel_requested.is_(False),
+    won = _rowcount(
+        db.execute(
+            update(PlannerJob)
+            .where(
+                PlannerJob.id == job_id,
+                PlannerJob.status == JobStatus.QUEUED,
+                PlannerJob.cancel_requested.is_(False),
+            )
+            .values(status=JobStatus.RUNNING, owner=owner, heartbeat_at=now, started_at=now)
         )
-        .values(status=JobStatus.RUNNING, owner=owner, heartbeat_at=now, started_at=now)
-    ).rowcount
+    )
     db.commit()
     if not won:
         job = db.get(PlannerJob, job_id)
@@ -68,12 +77,14 @@ def claim(db: Session, job_id: str, owner: str) -> bool:
 def beat_and_check(db: Session, job_id: str, owner: str) -> bool | None:
     """A running worker's heartbeat on its job: True if a cancel was asked for (the fallback
     when Redis cannot deliver it), None if the job is no longer this worker's."""
-    n = db.execute(
-        update(PlannerJob)
-        .where(PlannerJob.id == job_id, PlannerJob.owner == owner)
-        .where(PlannerJob.status.in_(ACTIVE_JOB))
-        .values(heartbeat_at=utcnow())
-    ).rowcount
+    n = _rowcount(
+        db.execute(
+            update(PlannerJob)
+            .where(PlannerJob.id == job_id, PlannerJob.owner == owner)
+            .where(PlannerJob.status.in_(ACTIVE_JOB))
+            .values(heartbeat_at=utcnow())
+        )
+    )
     cancel = db.scalar(select(PlannerJob.cancel_requested).where(PlannerJob.id == job_id))
     db.commit()
     return bool(cancel) if n else None
@@ -98,11 +109,13 @@ def finish(
     conditional update, so that two processes (or the holder's own late outcome, or a
     worker's claim) cannot both end or take it. Commits."""
     now = utcnow()
-    won = db.execute(
-        update(PlannerJob)
-        .where(PlannerJob.id == job.id, PlannerJob.status.in_(only))
-        .values(status=status, error=error, finished_at=now)
-    ).rowcount
+    won = _rowcount(
+        db.execute(
+            update(PlannerJob)
+            .where(PlannerJob.id == job.id, PlannerJob.status.in_(only))
+            .values(status=status, error=error, finished_at=now)
+        )
+    )
     if won:
         session = db.get(StudySession, job.session_id)
         payload = {"job_id": job.id, "status": status}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from typing import Any
 
 import pandas as pd
@@ -21,7 +22,7 @@ MIN_SESSIONS = 4
 MIN_GENERATIONS = 2
 
 
-def unique_library_sizes(db: Session, sessions: list[StudySession]) -> dict[int, int]:
+def unique_library_sizes(db: Session, sessions: Sequence[StudySession]) -> dict[int, int]:
     """session id -> the paper's library size when it began: unique successful interactions
     committed to its chain by earlier generations (`library_entries` counts repeats)."""
     chains = {s.chain_id for s in sessions}
