@@ -16,7 +16,7 @@ class _Entry(Protocol):
 
 class _HintedLibrary(Protocol):
     @property
-    def entries(self) -> list[_Entry]: ...
+    def entries(self) -> Sequence[_Entry]: ...  # read only: a list of any hinted entries
 
 
 def item_phrase(item: str) -> str:
