@@ -114,7 +114,7 @@ def test_schemathesis_finds_no_server_error(live_server: str, who: str, tmp_path
         command += ["-H", f"Authorization: Bearer {token}"]
     run = subprocess.run(
         command, capture_output=True, text=True, timeout=BUDGET[who] + 120,
-        env={**os.environ, "SCHEMATHESIS_HOOKS": ""},
+        env={**os.environ, "SCHEMATHESIS_HOOKS": ""}, cwd=tmp_path,  # its cache goes there
     )  # fmt: skip
     summary = run.stdout[-6000:]
     assert run.returncode == 0, summary
