@@ -25,6 +25,21 @@ from natprog.study.states import ACTIVE_JOB, JobStatus
 # the sweep also every HEARTBEAT seconds, a dead holder's jobs end within STALE + 2 HEARTBEAT.
 HEARTBEAT = 1.0
 STALE = 3.0
+# A work horse runs at a lower CPU priority (NATPROG_WORKER_NICE): on a saturated machine its
+# heartbeat lags by seconds (measured: jobs failed as lost at load 36 on 2 cores with 3 s), so
+# its jobs get longer before they are presumed lost. A horse that dies is reported at once by
+# its worker (RQ sees it exit); only a worker machine lost whole waits for this limit.
+STALE_WORKER = 8.0
+QUEUED = "rq:queued"  # jobs waiting in the Redis queue: kept alive by the API processes
+
+
+def stale_limit(owner: str | None, stale: float) -> float:
+    """How long `owner` may stay silent: longer for an RQ work horse."""
+    if owner is not None and owner.startswith("rq:") and owner != QUEUED:
+        return max(stale, STALE_WORKER)
+    return stale
+
+
 LOST = "the search was lost: the process running it stopped"
 
 
@@ -95,7 +110,7 @@ def is_orphan(job: PlannerJob, stale: float, now: datetime | None = None) -> boo
     if job.status not in ACTIVE_JOB:
         return False
     seen = job.heartbeat_at or job.created_at
-    return seen < (now or utcnow()) - timedelta(seconds=stale)
+    return seen < (now or utcnow()) - timedelta(seconds=stale_limit(job.owner, stale))
 
 
 def finish(
@@ -128,7 +143,8 @@ def finish(
 
 
 def fail_orphans(db: Session, stale: float) -> int:
-    """Fail every unfinished job whose heartbeat is older than `stale` seconds."""
+    """Fail every unfinished job whose holder has been silent too long (`stale` seconds;
+    an RQ work horse: `stale_limit`)."""
     cutoff = utcnow() - timedelta(seconds=stale)
     candidates = list(
         db.scalars(
@@ -141,4 +157,6 @@ def fail_orphans(db: Session, stale: float) -> int:
             )
         )
     )
-    return sum(finish(db, job, JobStatus.ERROR, LOST) for job in candidates)
+    now = utcnow()
+    lost = [job for job in candidates if is_orphan(job, stale, now)]
+    return sum(finish(db, job, JobStatus.ERROR, LOST) for job in lost)

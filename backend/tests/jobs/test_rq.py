@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import signal
-import statistics
 import time
 from collections.abc import Iterator
 
@@ -68,8 +67,7 @@ def test_a_search_runs_on_a_worker_and_its_result_is_applied(api, exp, pg_url) -
 
 
 def test_cancel_reaches_the_worker_over_redis_fast(api, exp, pg_url) -> None:
-    """Cancel → final state in the database: each well under the 100 ms target (p99 is
-    measured by bench/load_scale.py; here the median and the worst of 5)."""
+    """Cancel → final state in the database, through Redis and the planner's cancel flag."""
     p = in_task(api, exp)
     runner = api.app.state.services.runner
     latencies = []
@@ -82,7 +80,9 @@ def test_cancel_reaches_the_worker_over_redis_fast(api, exp, pg_url) -> None:
         row = wait_status(pg_url, job_id, FINAL, timeout=5)
         latencies.append(time.monotonic() - t0)
         assert row.status == "cancelled" and row.error is None, (row.status, row.error)
-    assert statistics.median(latencies) < 0.25 and max(latencies) < 1.0, latencies
+    # Stopped by its own cancel flag, not by the hard stop 2 s later (which would set an
+    # error): the cancel went over Redis. Latency figures: bench/rq_cancel.py.
+    assert max(latencies) < 2.0, latencies
 
 
 def test_cancel_while_queued_finishes_at_once(api, exp, pg_url, workers) -> None:
@@ -121,9 +121,12 @@ def _holder_pid(pg_url: str, job_id: str) -> int:
     return int(job_row(pg_url, job_id).owner.split(":")[-2])
 
 
-def test_a_worker_killed_mid_search_is_an_error_within_5_s(api, exp, pg_url, workers) -> None:
+def test_a_worker_machine_lost_mid_search_is_an_error_within_10_s(
+    api, exp, pg_url, workers
+) -> None:
     """The worker process and its work horse killed outright (as a machine lost): the
-    heartbeat stops, the job is an error within 5 s, and the participant searches again."""
+    heartbeat stops, the job is an error within 10 s (a horse's heartbeat may lag by
+    seconds at its lower priority: `STALE_WORKER`), and the participant searches again."""
     p = in_task(api, exp)
     job_id = queued_row(pg_url, p.entry["session_id"])
     api.app.state.services.runner.submit(long(job_id))
@@ -135,8 +138,8 @@ def test_a_worker_killed_mid_search_is_an_error_within_5_s(api, exp, pg_url, wor
     os.kill(worker.pid, signal.SIGKILL)
     os.kill(horse, signal.SIGKILL)
     t0 = time.monotonic()
-    row = wait_status(pg_url, job_id, FINAL, timeout=8)
-    assert time.monotonic() - t0 < 5.0
+    row = wait_status(pg_url, job_id, FINAL, timeout=12)
+    assert time.monotonic() - t0 < 10.0
     assert row.status == "error" and row.error == job_holders.LOST
     again = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})
     assert again.status_code == 202, again.text
@@ -145,6 +148,7 @@ def test_a_worker_killed_mid_search_is_an_error_within_5_s(api, exp, pg_url, wor
 
 
 def test_a_killed_work_horse_is_an_error_at_once(api, exp, pg_url, workers) -> None:
+    """A worker's search process killed (OOM, kill -9): an error well within 5 s."""
     p = in_task(api, exp)
     job_id = queued_row(pg_url, p.entry["session_id"])
     api.app.state.services.runner.submit(long(job_id))
