@@ -194,7 +194,7 @@ def write(outcome: Outcome, extra: dict[str, Any], args: argparse.Namespace) -> 
             "requests over the steady phase)",
         ),
     ]
-    about = (__doc__ or "").split("\n\nRun:")[0].split("\n", 1)[1].strip()
+    about = (__doc__ or "").split("\n\nRun:")[0].split("\n\n", 1)[1].strip()
     text = "\n".join(
         [
             f"## 12. Scaled out: {args.participants} participants, "
