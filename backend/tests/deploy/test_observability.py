@@ -28,19 +28,23 @@ def sample(text: str, name: str, **labels: str) -> float | None:
 
 def test_metrics_report_requests_by_route_and_the_study_state(tmp_path) -> None:
     url = next(fresh_database("sqlite", tmp_path))
+    count = "natprog_http_request_duration_seconds_count"
+    health = {"method": "GET", "route": "/api/health", "status": "2xx"}
+    job = {"route": "/api/session/jobs/{job_id}", "status": "4xx"}
     with TestClient(create_app(make_settings(url))) as client:
+        before = client.get("/metrics", headers=ADMIN).text  # this process's earlier tests
         for _ in range(3):
             assert client.get("/api/health").status_code == 200
-        assert client.get("/api/session/jobs/nope").status_code == 401
+        for job_id in ("nope", "other"):
+            assert client.get(f"/api/session/jobs/{job_id}").status_code == 401
         assert client.get("/metrics").status_code == 401  # the admin token is required
         response = client.get("/metrics", headers=ADMIN)
         assert response.status_code == 200
         assert response.headers["content-type"].startswith("text/plain")
         text = response.text
-    count = "natprog_http_request_duration_seconds_count"
-    assert sample(text, count, method="GET", route="/api/health", status="2xx") == 3
+    assert (sample(text, count, **health) or 0) - (sample(before, count, **health) or 0) == 3
     # By route template, not by path: every job id counts under one route.
-    assert sample(text, count, route="/api/session/jobs/{job_id}", status="4xx") == 1
+    assert (sample(text, count, **job) or 0) - (sample(before, count, **job) or 0) == 2
     assert sample(text, "natprog_workers") == 2  # the local pool's
     assert sample(text, "natprog_queue_depth") == 0
     assert sample(text, "natprog_running_searches") == 0
