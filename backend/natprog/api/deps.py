@@ -50,8 +50,8 @@ def _bearer(authorization: str | None) -> str | None:
 
 def _ascii(token: str | None) -> str | None:
     """Tokens are URL-safe ASCII: anything else is refused here (comparing a non-ASCII str
-    with `hmac.compare_digest` raised TypeError, a 500)."""
-    if token is not None and not token.isascii():
+    with `hmac.compare_digest` raised TypeError, a 500; a NUL reached Postgres)."""
+    if token is not None and not (token.isascii() and token.isprintable()):
         raise Unauthorized("the token contains characters no token has (tokens are ASCII)")
     return token
 

@@ -1,6 +1,6 @@
-"""Schemathesis against the real server (issue 8): every operation of the OpenAPI, fed
-generated valid and invalid input, without a token, as the experimenter and as a
-participant in a live session. No answer may be a server error, and every status code
+"""Schemathesis against the real server on SQLite and Postgres (issue 8): every operation
+of the OpenAPI, fed generated valid and invalid input, without a token, as the experimenter
+and as a participant in a live session. No answer may be a server error, and every status code
 must be one the schema documents. About two minutes in all, with a fixed seed.
 
 The server runs with the admin-failure and event rate limits lifted: fuzzing sends
@@ -21,9 +21,16 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.dbs import backends, fresh_database
+
 ADMIN_TOKEN = "fuzz-admin"
 CHECKS = "not_a_server_error,status_code_conformance"
-BUDGET = {"none": 25, "admin": 45, "participant": 45}  # seconds of fuzzing per identity
+# Seconds of fuzzing per identity and database: about two minutes in all.
+BUDGET = {
+    "sqlite": {"none": 10, "admin": 20, "participant": 20},
+    "postgres": {"none": 8, "admin": 15, "participant": 15},
+}
+IDENTITIES = ("none", "admin", "participant")
 
 
 def _free_port() -> int:
@@ -32,13 +39,18 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def live_server(tmp_path_factory) -> Iterator[str]:
+@pytest.fixture(scope="module", params=backends())
+def live_server(request, tmp_path_factory) -> Iterator[tuple[str, str]]:
     tmp = tmp_path_factory.mktemp("fuzz")
+    for url in fresh_database(request.param, tmp):
+        yield from _serve(url, tmp, request.param)
+
+
+def _serve(url: str, tmp: Path, kind: str) -> Iterator[tuple[str, str]]:
     port = _free_port()
     env = {
         **os.environ,
-        "DATABASE_URL": f"sqlite:///{tmp / 'natprog.db'}",
+        "DATABASE_URL": url,
         "NATPROG_DATA_DIR": str(tmp),
         "NATPROG_EMBEDDINGS": "0",
         "NATPROG_WORKERS": "1",
@@ -66,7 +78,7 @@ def live_server(tmp_path_factory) -> Iterator[str]:
                 pass
             assert server.poll() is None and time.monotonic() < deadline, "server did not start"
             time.sleep(0.2)
-        yield base
+        yield kind, base
     finally:
         server.terminate()
         server.wait(timeout=30)
@@ -92,17 +104,19 @@ def _participant_token(base: str) -> str:
     return token
 
 
-@pytest.mark.parametrize("who", list(BUDGET))
-def test_schemathesis_finds_no_server_error(live_server: str, who: str, tmp_path) -> None:
+@pytest.mark.parametrize("who", IDENTITIES)
+def test_schemathesis_finds_no_server_error(live_server, who: str, tmp_path) -> None:
+    kind, base = live_server
+    budget = BUDGET[kind][who]
     token = {"none": None, "admin": ADMIN_TOKEN}.get(who) or (
-        _participant_token(live_server) if who == "participant" else None
+        _participant_token(base) if who == "participant" else None
     )
     command = [
         str(Path(sys.executable).with_name("schemathesis")),
         "run",
-        f"{live_server}/openapi.json",
+        f"{base}/openapi.json",
         "--checks", CHECKS,
-        "--max-time", str(BUDGET[who]),
+        "--max-time", str(budget),
         "--workers", "1",
         "--seed", "8",
         "--request-timeout", "60",  # the first results call imports the analysis stack
@@ -113,7 +127,7 @@ def test_schemathesis_finds_no_server_error(live_server: str, who: str, tmp_path
     if token:
         command += ["-H", f"Authorization: Bearer {token}"]
     run = subprocess.run(
-        command, capture_output=True, text=True, timeout=BUDGET[who] + 120,
+        command, capture_output=True, text=True, timeout=budget + 120,
         env={**os.environ, "SCHEMATHESIS_HOOKS": ""}, cwd=tmp_path,  # its cache goes there
     )  # fmt: skip
     summary = run.stdout[-6000:]

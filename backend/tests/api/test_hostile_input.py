@@ -45,6 +45,15 @@ def test_a_non_ascii_authorization_header_is_a_401(client, path) -> None:
         assert r.status_code == 401 and "ASCII" in r.json()["detail"]
     r = client.get("/api/admin/experiments", headers={"X-Admin-Token": "é".encode("latin-1")})
     assert r.status_code == 401
+    r = client.get(path, headers={"Authorization": "Bearer a\x01b"})
+    assert r.status_code == 401, r.text
+
+
+def test_nul_in_a_path_is_a_4xx_on_every_database(client) -> None:
+    """Postgres text cannot hold NUL: the query is refused (DataError), which is a 422."""
+    for path in ("/api/experiments/a%00b/public", "/api/admin/experiments/a%00b"):
+        r = client.get(path, headers=ADMIN)
+        assert r.status_code in (404, 422), (path, r.text)
 
 
 @pytest.mark.parametrize("number", ["9223372036854775808", "99999999999999999999999"])
