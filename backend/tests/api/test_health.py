@@ -151,3 +151,22 @@ def test_sqlite_on_a_really_full_disk(tmp_path) -> None:
             assert client.get("/api/health").status_code == 200
     finally:
         subprocess.run(["umount", "-l", str(mount)], check=False)
+
+
+def test_ready_waits_for_the_embedding_model_when_it_is_on(database_url, monkeypatch) -> None:
+    """With embeddings on, /api/ready is 503 until the model is loaded (the loading itself is
+    stubbed: the real model takes seconds and hundreds of MB)."""
+    from natprog.api.services import Services
+    from natprog.embeddings import default_embedder
+
+    monkeypatch.setattr(Services, "_warm_embeddings", lambda self: None)
+    embedder = default_embedder()
+    monkeypatch.setattr(embedder, "_model", None)
+    settings = make_settings(database_url).model_copy(update={"embeddings": True})
+    with TestClient(create_app(settings)) as client:
+        r = client.get("/api/ready")
+        assert r.status_code == 503 and r.json()["embeddings"] == "loading", r.text
+        assert client.get("/api/health").status_code == 200  # alive, just not ready
+        monkeypatch.setattr(embedder, "_model", object())
+        r = client.get("/api/ready")
+        assert r.status_code == 200 and r.json()["embeddings"] == "ok", r.text
