@@ -401,3 +401,17 @@ def test_demo_adapts_to_a_new_book(cli: Cli) -> None:
     assert "asks for its crafted inputs first" in out  # …so the teacher breaks it down…
     assert "retry bread" in out  # …and asks again
     assert "it makes 1 bread" in out
+
+
+def test_solve_from_a_given_state(cli: Cli, tmp_path: Path) -> None:
+    """--state: planks held, so a stick is one craft away (from empty it takes three)."""
+    state = '{"inventory": {"wood_plank": 2}, "slots": []}'
+    argv = "solve --system np --seed 0 --r 0 --goal wood_stick --hint sticks --proposer naive"
+    done = cli(f"{argv} --json --state", state)
+    assert done.code == 0, done.err
+    assert json.loads(done.out)["actions"] == ["input wood_plank", "input wood_plank", "craft"]
+    file = tmp_path / "state.json"
+    file.write_text(state)
+    assert json.loads(cli(f"{argv} --json --state", file).out)["actions"][0] == "input wood_plank"
+    bad = cli(f"{argv} --state", '{"inventory": {"dragon": 1}}')
+    assert bad.code == 2 and "dragon" in bad.err

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -33,7 +34,7 @@ from natprog.cli.common import (
     stderr,
     stdout,
 )
-from natprog.craftlite import CRAFTABLE, context, require_craftable
+from natprog.craftlite import CRAFTABLE, State, context, require_craftable
 from natprog.planning.result import PlanResult
 from natprog.planning.search import solve as plan_search
 from natprog.systems import DPLibrary, DSLibrary, NPLibrary, check_hint, load_library, new_library
@@ -58,6 +59,19 @@ def context_command(seed: SeedOpt, r: ROpt, as_json: JsonOpt = False) -> None:
         name = f"{item} (goal)" if item in ctx.goals else item
         table.add_row(name, " + ".join(ctx.book.recipe(item)), choice)
     out.print(table)
+
+
+def parse_state(text: str) -> State:
+    """A state from JSON text or from a file holding it, with a message saying what is wrong."""
+    path = Path(text)
+    raw = path.read_text() if not text.lstrip().startswith("{") and path.is_file() else text
+    try:
+        data = json.loads(raw)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"--state is neither JSON nor a JSON file: {err}") from None
+    if not isinstance(data, dict):
+        raise ValueError('--state must be {"inventory": {item: n}, "slots": [items]}')
+    return State.from_json(data)
 
 
 # -- natprog solve ------------------------------------------------------------------------------
@@ -88,9 +102,18 @@ def solve_command(
         int | None,
         typer.Option("--budget", min=1, help="Limit in node expansions (deterministic)."),
     ] = None,
+    state_text: Annotated[
+        str | None,
+        typer.Option(
+            "--state",
+            help='Start state as JSON or a JSON file: {"inventory": {item: n}, "slots": [..]} '
+            "(default: empty).",
+        ),
+    ] = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Search for a plan that makes GOAL from an empty inventory under book(SEED, R)."""
+    """Search for a plan that makes GOAL from a start state (empty by default) under
+    book(SEED, R)."""
     if timeout is not None and budget is not None:
         raise ValueError("--timeout and --budget are mutually exclusive: give one of them")
     if timeout is not None and not timeout > 0:
@@ -98,6 +121,7 @@ def solve_command(
     ctx = context(seed, r)
     goal = require_craftable(goal)
     hint = check_hint(hint)
+    start = parse_state(state_text) if state_text is not None else ctx.start
     library = (
         load_library(library_file, system.value)
         if library_file is not None
@@ -112,7 +136,7 @@ def solve_command(
             result = plan_search(
                 library,
                 ctx.book,
-                ctx.start,
+                start,
                 goal,
                 hint,
                 proposer=proposer.value,
@@ -215,3 +239,57 @@ def teach_dp_command(
         f"taught {macro.name!r}: {plural(len(macro.steps), 'step')}, "
         f"{plural(n_actions, 'action')}; {library_file} holds {plural(len(library), 'macro')}"
     )
+
+
+# -- natprog replay -----------------------------------------------------------------------------
+@app.command("replay")
+def replay_command(
+    export: Annotated[Path, typer.Argument(help="A study export zip (natprog export).")],
+    system: Annotated[
+        SystemName, typer.Option("--system", help="Replay this condition's requests.")
+    ],
+    proposer: Annotated[
+        ProposerName, typer.Option("--proposer", help="The outer proposer to replay with.")
+    ] = DEFAULT_PROPOSER,
+    budget: Annotated[
+        int | None, typer.Option("--budget", min=1, help="Limit in node expansions per request.")
+    ] = None,
+    timeout: Annotated[
+        float, typer.Option("--timeout", help="Wall-clock limit per request, in seconds.")
+    ] = DEFAULT_TIMEOUT,
+    out: Annotated[Path, typer.Option("--out", help="Where to write the table (CSV).")] = Path(
+        "replay.csv"
+    ),
+) -> None:
+    """Re-run every search request of an exported study, in order, and compare outcomes."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    from natprog.analysis.replay import replay, requests, write_table
+
+    items = requests(export, system.value)
+    err = stderr()
+    if not items:
+        raise ValueError(f"the export has no {system.value} search requests")
+
+    def similarity(library, hint):
+        return hint_similarity(library, hint, proposer, err)
+
+    rows = []
+    columns = ("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn())
+    with Progress(*columns, TimeElapsedColumn(), console=err) as bar:
+        task = bar.add_task("replaying", total=len(items))
+        for row in replay(items, proposer.value, similarity, None if budget else timeout, budget):
+            rows.append(row)
+            bar.advance(task)
+    write_table(rows, out)
+    table = Table(title=f"{len(rows)} {system.value} requests replayed ({proposer.value})")
+    for c in ("", "solved", "median plan length", "total seconds"):
+        table.add_column(c)
+    for who in ("recorded", "replayed"):
+        solved = [r for r in rows if r[f"{who}_status"] == "solved"]
+        lengths = sorted(r[f"{who}_plan_length"] for r in solved if r[f"{who}_plan_length"])
+        secs = sum(float(r[f"{who}_seconds"] or 0) for r in rows)
+        median = str(lengths[len(lengths) // 2]) if lengths else "–"
+        table.add_row(who, f"{len(solved)} / {len(rows)}", median, f"{secs:.1f}")
+    stdout().print(table)
+    stdout().print(f"wrote {out}")
