@@ -87,7 +87,14 @@ def submit(
         db,
         session.experiment_id,
         "job_submitted",
-        {"job_id": job.id, "goal": goal, "hint": hint, "library_size": len(library)},
+        # The start state too, so that `natprog replay` can re-run the request exactly.
+        {
+            "job_id": job.id,
+            "goal": goal,
+            "hint": hint,
+            "library_size": len(library),
+            "state": session.state,
+        },
         session,
     )
     db.commit()
