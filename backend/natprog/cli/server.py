@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import shutil
 import sys
@@ -11,7 +12,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from natprog.cli.common import app, stdout
-from natprog.cli.logging_config import uvicorn_log_config
+from natprog.cli.logging_config import JsonFormatter, uvicorn_log_config
 
 if TYPE_CHECKING:
     from natprog.settings import Settings
@@ -207,4 +208,9 @@ def worker_command(
         )
     from natprog.study.queue_worker import run_workers
 
+    if get_settings().log_format == "json":
+        # A root handler: RQ then adds none of its own, and its records come out as JSON.
+        handler = logging.StreamHandler()
+        handler.setFormatter(JsonFormatter())
+        logging.basicConfig(level=logging.INFO, handlers=[handler], force=True)
     run_workers(processes)

@@ -5,9 +5,16 @@ from __future__ import annotations
 import json
 import logging
 import logging.config
+import os
 import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 from fastapi.testclient import TestClient
+from redis import Redis
 
 from natprog.api.main import create_app
 from natprog.cli.logging_config import uvicorn_log_config
@@ -66,3 +73,38 @@ def test_json_logs_are_one_object_per_line(capsys) -> None:
     assert lines[0]["message"] == "a search was lost: abc" and lines[0]["level"] == "WARNING"
     assert lines[0]["logger"] == "natprog.test" and "time" in lines[0]
     assert "ValueError: boom" in lines[1]["exception"]
+
+
+def test_the_workers_log_json_lines_too(tmp_path) -> None:
+    """`natprog worker` with NATPROG_LOG_FORMAT=json: RQ's own lines are JSON objects."""
+    backend = Path(__file__).resolve().parents[2]
+    queue = "redis://127.0.0.1:6379/4"  # the scale-out tests' Redis databases are 1-4
+    Redis.from_url(queue).flushdb()
+    log = tmp_path / "worker.log"
+    with log.open("wb") as out:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "natprog.cli", "worker", "--processes", "1"],
+            cwd=backend,
+            env=os.environ
+            | {
+                "NATPROG_QUEUE_URL": queue,
+                "NATPROG_LOG_FORMAT": "json",
+                "DATABASE_URL": f"sqlite:///{tmp_path / 'x.db'}",
+            },
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        try:
+            deadline = time.monotonic() + 30
+            while b"Listening on" not in log.read_bytes() and b"listening" not in log.read_bytes():
+                assert proc.poll() is None, log.read_text()
+                assert time.monotonic() < deadline, log.read_text()
+                time.sleep(0.2)
+        finally:
+            os.killpg(proc.pid, signal.SIGKILL)  # the pool and its worker
+            proc.wait(20)
+    Redis.from_url(queue).flushdb()
+    lines = [line for line in log.read_text().splitlines() if line.strip()]
+    parsed = [json.loads(line) for line in lines]
+    assert any("natprog-planner" in p["message"] for p in parsed), lines
