@@ -82,7 +82,13 @@ def lock(db: Session, token: str | None) -> StudySession:
     ).first()
     if session is None:
         raise Unauthorized("unknown participant token")
+    _mark_locked(db, session)
     return session
+
+
+def _mark_locked(db: Session, session: StudySession) -> None:
+    """Note that `db` holds this session's lock: only then may `require_active` write."""
+    db.info.setdefault("locked_sessions", set()).add(session.id)
 
 
 def lock_id(db: Session, session_id: int | None) -> StudySession | None:
@@ -90,12 +96,15 @@ def lock_id(db: Session, session_id: int | None) -> StudySession | None:
     job, the experimenter, the lease sweeper)."""
     if session_id is None:
         return None
-    return db.scalars(
+    session = db.scalars(
         select(StudySession)
         .where(StudySession.id == session_id)
         .with_for_update(key_share=True)
         .execution_options(populate_existing=True)
     ).first()
+    if session is not None:
+        _mark_locked(db, session)
+    return session
 
 
 def config_for(db: Session, session: StudySession) -> ExperimentConfig:
@@ -128,12 +137,17 @@ ENDED = {
 
 def require_active(session: StudySession) -> None:
     """The session may still change: not ended, and not past a deadline. A session found past
-    its deadline is abandoned here and then (the write is committed before the refusal), so
-    a request never extends it — not even a heartbeat."""
+    its deadline is refused and, when the caller holds its lock (a write), abandoned here and
+    then (committed before the refusal), so a request never extends it — not even a
+    heartbeat. A read only refuses: the write is the next request's or the sweeper's."""
     if session.status == SessionStatus.ACTIVE:
         db = object_session(session)
         if db is not None:
             late = deadlines.overdue(session, config_for(db, session), utcnow())
+            if late is not None and session.id not in db.info.get("locked_sessions", ()):
+                raise Conflict(
+                    f"{ENDED['timed_out'].capitalize()}: this session has ended", "expired"
+                )
             if late is not None:
                 abandon(db, session, f"deadline passed: {late.phase}", "timed_out")
     if session.status == SessionStatus.ABANDONED:

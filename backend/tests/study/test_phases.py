@@ -49,9 +49,11 @@ def _experiment(db, batches: int = 1, **config):
 
 
 def _enter(db, experiment, pid: str) -> StudySession:
+    """A new participant's session, held under its lock as the API's writes hold it."""
     entry = assignment.enter(db, experiment.id, pid, "study", f"s-{pid}")
     assert entry.kind == "session", entry
-    return sessions.by_token(db, entry.token)
+    db.commit()
+    return sessions.lock(db, entry.token)
 
 
 def _back(db, session: StudySession, minutes: float, *fields: str) -> None:
@@ -160,6 +162,21 @@ def test_declining_consent_frees_the_slot_at_once_with_its_own_code(factory) -> 
         again = assignment.enter(db, experiment.id, "p1", "study", "s-p1")
         assert (again.kind, again.completion_code) == ("expired", "DECL0001")
         assert _enter(db, experiment, "p2").slot_id == s.slot_id
+
+
+def test_a_read_refuses_a_session_past_its_deadline_without_writing(factory) -> None:
+    with factory() as db:
+        experiment = _experiment(db)
+        token = _enter(db, experiment, "p1").token
+        s = sessions.by_token(db, token)
+        _back(db, s, 11, "created_at")
+    with factory() as reader:  # as a read request sees it: no lock held
+        seen = sessions.by_token(reader, token)
+        with pytest.raises(Conflict):
+            sessions.require_active(seen)
+        assert seen.status == "active"  # nothing written by a read
+    with factory() as db:
+        assert sessions.expire_leases(db) == 1  # the sweeper's write
 
 
 def test_declining_is_refused_once_the_task_has_started(factory) -> None:
