@@ -48,6 +48,9 @@ RUN_FUNCTION = "natprog.study.queue_worker.run_search"
 CANCEL_GRACE = 2.0
 # RQ kills a work horse that runs this long past the search's own timeout (a stuck search).
 JOB_TIMEOUT_MARGIN = 30
+# After Redis failed, submits fail at once for this long instead of each holding a request
+# thread for the connection timeout (2 s): an outage must not fill the API's thread pool.
+FAIL_FAST_SECONDS = 2.0
 
 log = logging.getLogger(__name__)
 
@@ -83,6 +86,7 @@ class RqRunner:
         self._thread: threading.Thread | None = None
         self._counts = {"submitted": 0, "cancelled_queued": 0, "stopped_hard": 0}
         self._down_since: float | None = None
+        self._failed_at = -FAIL_FAST_SECONDS
 
     def start(self, on_done: OnDone, on_start: Callable[[str, int], None] | None = None) -> None:
         self._on_done = on_done
@@ -94,6 +98,8 @@ class RqRunner:
         if self._state != "running":
             raise RuntimeError(f"the runner does not take jobs: it is {self._state}")
         seconds = float(request.timeout) if is_seconds(request.timeout) else 1.0
+        if time.monotonic() - self._failed_at < FAIL_FAST_SECONDS:
+            raise QueueUnavailable("the search queue was unreachable a moment ago")
         try:
             self._queue.enqueue(
                 RUN_FUNCTION,
@@ -104,6 +110,7 @@ class RqRunner:
                 failure_ttl=3600,
             )
         except RedisError as err:
+            self._failed_at = time.monotonic()
             raise QueueUnavailable(f"the search queue is unreachable: {err}") from err
         self._counts["submitted"] += 1
 
@@ -141,6 +148,7 @@ class RqRunner:
         try:
             ids = list(self._queue.get_job_ids())
         except RedisError as err:
+            self._failed_at = time.monotonic()
             if self._down_since is None:
                 self._down_since = time.monotonic()
                 log.error("the search queue is unreachable: %s", err)
