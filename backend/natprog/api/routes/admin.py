@@ -6,8 +6,9 @@ from typing import Any
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
-from natprog.api.deps import DbDep, ReadDbDep, ServicesDep, require_admin
+from natprog.api.deps import ServicesDep, require_admin
 from natprog.api.responses.admin import (
     ExperimentInfo,
     ExperimentView,
@@ -46,29 +47,30 @@ def _links(services: ServicesDep, experiment_id: str, request: Request) -> dict[
 @router.post(
     "/experiments", status_code=201, response_model=ExperimentView, responses=errors(401, 422)
 )
-def create_experiment(
-    config: ExperimentConfig, db: DbDep, services: ServicesDep, request: Request
+async def create_experiment(
+    config: ExperimentConfig, services: ServicesDep, request: Request
 ) -> dict[str, Any]:
-    experiment = experiments.create(db, config)
-    return {**experiments.summary(experiment), **_links(services, experiment.id, request)}
+    made = await services.write(lambda db: experiments.summary(experiments.create(db, config)))
+    return {**made, **_links(services, made["id"], request)}
 
 
 @router.get("/experiments", response_model=list[ExperimentView], responses=errors(401, 422))
-def list_experiments(
-    db: ReadDbDep, services: ServicesDep, request: Request
-) -> list[dict[str, Any]]:
-    rows = db.scalars(select(Experiment).order_by(Experiment.created_at.desc())).all()
-    return [{**experiments.summary(e), **_links(services, e.id, request)} for e in rows]
+async def list_experiments(services: ServicesDep, request: Request) -> list[dict[str, Any]]:
+    def work(db: Session) -> list[dict[str, Any]]:
+        rows = db.scalars(select(Experiment).order_by(Experiment.created_at.desc())).all()
+        return [experiments.summary(e) for e in rows]
+
+    return [{**e, **_links(services, e["id"], request)} for e in await services.read(work)]
 
 
 @router.get(
     "/experiments/{experiment_id}", response_model=ExperimentView, responses=errors(401, 404, 422)
 )
-def get_experiment(
-    experiment_id: str, db: ReadDbDep, services: ServicesDep, request: Request
+async def get_experiment(
+    experiment_id: str, services: ServicesDep, request: Request
 ) -> dict[str, Any]:
-    experiment = experiments.get(db, experiment_id)
-    return {**experiments.summary(experiment), **_links(services, experiment.id, request)}
+    found = await services.read(lambda db: experiments.summary(experiments.get(db, experiment_id)))
+    return {**found, **_links(services, experiment_id, request)}
 
 
 @router.post(
@@ -76,12 +78,15 @@ def get_experiment(
     response_model=Launched,
     responses=errors(401, 404, 409, 422),
 )
-def launch(experiment_id: str, body: LaunchBody, db: DbDep) -> dict[str, Any]:
-    experiment = experiments.get(db, experiment_id)
-    batches = experiments.launch(
-        db, experiment, body.batches, body.conditions, live=body.live is not False
-    )
-    return {"batches": [b.index for b in batches], "status": experiment.status}
+async def launch(experiment_id: str, body: LaunchBody, services: ServicesDep) -> dict[str, Any]:
+    def work(db: Session) -> dict[str, Any]:
+        experiment = experiments.get(db, experiment_id)
+        batches = experiments.launch(
+            db, experiment, body.batches, body.conditions, live=body.live is not False
+        )
+        return {"batches": [b.index for b in batches], "status": experiment.status}
+
+    return await services.write(work)
 
 
 @router.post(
@@ -89,16 +94,21 @@ def launch(experiment_id: str, body: LaunchBody, db: DbDep) -> dict[str, Any]:
     response_model=ExperimentInfo,
     responses=errors(401, 404, 409, 422),
 )
-def set_status(experiment_id: str, body: StatusBody, db: DbDep) -> dict[str, Any]:
-    experiment = experiments.set_status(db, experiments.get(db, experiment_id), body.status)
-    return experiments.summary(experiment)
+async def set_status(experiment_id: str, body: StatusBody, services: ServicesDep) -> dict[str, Any]:
+    return await services.write(
+        lambda db: experiments.summary(
+            experiments.set_status(db, experiments.get(db, experiment_id), body.status)
+        )
+    )
 
 
 @router.get(
     "/experiments/{experiment_id}/grid", response_model=Grid, responses=errors(401, 404, 422)
 )
-def grid(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
-    return experiments.status_grid(db, experiments.get(db, experiment_id))
+async def grid(experiment_id: str, services: ServicesDep) -> dict[str, Any]:
+    return await services.read(
+        lambda db: experiments.status_grid(db, experiments.get(db, experiment_id))
+    )
 
 
 @router.get(
@@ -106,29 +116,32 @@ def grid(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
     response_model=Results,
     responses=errors(401, 404, 422),
 )
-def get_results(
+async def get_results(
     experiment_id: str,
-    db: ReadDbDep,
+    services: ServicesDep,
     include_pilot: bool = Query(False, description="Count pilot (preview) sessions too."),
 ) -> dict[str, Any]:
-    # Imported here: the analysis stack (pandas, statsmodels, matplotlib) is ~170 MB that
-    # the API process should only pay for when someone looks at results.
-    from natprog.study.results import results
+    def work(db: Session) -> dict[str, Any]:
+        # Imported here: the analysis stack (pandas, statsmodels, matplotlib) is ~170 MB that
+        # the API process should only pay for when someone looks at results.
+        from natprog.study.results import results
 
-    experiments.get(db, experiment_id)
-    return results(db, experiment_id, include_pilot)
+        experiments.get(db, experiment_id)
+        return results(db, experiment_id, include_pilot)
+
+    return await services.read(work)
 
 
 @router.post("/slots/{slot_id}/fail", response_model=SlotView, responses=errors(401, 404, 409, 422))
-def fail_slot(slot_id: int, db: DbDep) -> dict[str, Any]:
-    return slots.fail(db, slot_id)
+async def fail_slot(slot_id: int, services: ServicesDep) -> dict[str, Any]:
+    return await services.write(lambda db: slots.fail(db, slot_id))
 
 
 @router.post(
     "/slots/{slot_id}/reopen", response_model=SlotView, responses=errors(401, 404, 409, 422)
 )
-def reopen_slot(slot_id: int, db: DbDep) -> dict[str, Any]:
-    return slots.reopen(db, slot_id)
+async def reopen_slot(slot_id: int, services: ServicesDep) -> dict[str, Any]:
+    return await services.write(lambda db: slots.reopen(db, slot_id))
 
 
 @router.get(
@@ -136,7 +149,11 @@ def reopen_slot(slot_id: int, db: DbDep) -> dict[str, Any]:
     response_model=SessionEvents,
     responses=errors(401, 404, 422),
 )
-def session_events(session_id: int, db: ReadDbDep) -> dict[str, Any]:
+async def session_events(session_id: int, services: ServicesDep) -> dict[str, Any]:
+    return await services.read(lambda db: _session_events(db, session_id))
+
+
+def _session_events(db: Session, session_id: int) -> dict[str, Any]:
     session = db.get(StudySession, session_id)
     if session is None:
         raise NotFound(f"no session {session_id}")
@@ -173,16 +190,19 @@ def session_events(session_id: int, db: ReadDbDep) -> dict[str, Any]:
         **errors(401, 404, 422),
     },
 )
-def export(
+async def export(
     experiment_id: str,
-    db: ReadDbDep,
+    services: ServicesDep,
     pseudonymise: bool = Query(False),
     include_pilot: bool = Query(False, description="Add pilot (preview) sessions."),
 ) -> Response:
     from natprog.study.export import export_zip
 
-    experiments.get(db, experiment_id)
-    data = export_zip(db, experiment_id, pseudonymise=pseudonymise, include_pilot=include_pilot)
+    def work(db: Session) -> bytes:
+        experiments.get(db, experiment_id)
+        return export_zip(db, experiment_id, pseudonymise=pseudonymise, include_pilot=include_pilot)
+
+    data = await services.read(work)
     suffix = "-pseudonymised" if pseudonymise else ""
     return Response(
         data,
@@ -200,12 +220,17 @@ def export(
         **errors(401, 404, 422),
     },
 )
-def bonus(experiment_id: str, db: ReadDbDep, pseudonymise: bool = Query(False)) -> Response:
+async def bonus(
+    experiment_id: str, services: ServicesDep, pseudonymise: bool = Query(False)
+) -> Response:
     from natprog.study.export import bonus_csv_for
 
-    experiments.get(db, experiment_id)
+    def work(db: Session) -> str:
+        experiments.get(db, experiment_id)
+        return bonus_csv_for(db, experiment_id, pseudonymise=pseudonymise)
+
     return Response(
-        bonus_csv_for(db, experiment_id, pseudonymise=pseudonymise),
+        await services.read(work),
         media_type="text/csv",
         headers={"Content-Disposition": f'attachment; filename="{experiment_id}-bonus.csv"'},
     )
