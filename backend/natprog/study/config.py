@@ -27,7 +27,7 @@ DEFAULT_QUESTIONS = [
         text="How difficult was the task? (1 = very easy, 7 = very hard)",
         kind="likert",
     ),
-    Question(id="strategy", text="Briefly, how did you decide what to ask the system for?"),
+    Question(id="strategy", text="Briefly, how did you go about building the goal items?"),
     Question(id="comments", text="Anything else you would like to tell us?"),
 ]
 

@@ -138,7 +138,9 @@ class DPLibrary:
         """Teach a macro: a unique name and steps that are actions or existing macros."""
         name = check_name(name)
         if name in self.macros:
-            raise DPError(f"a macro named {name!r} already exists: choose another name")
+            raise DPError(
+                f"a program named {name!r} already exists in the library: choose another name"
+            )
         if not steps:
             raise DPError(f"macro {name!r} has no steps")
         if name in steps:

@@ -48,6 +48,28 @@ function tagBlocks(workspace: Blockly.WorkspaceSvg): void {
   }
 }
 
+interface Box {
+  left: number;
+  top: number;
+  right: number;
+  bottom: number;
+}
+
+/**
+ * Where a block of `size` can go without overlapping `others` (workspace coordinates): from
+ * `start` down past every block in the way; when that leaves the view (`bottom`), to the right
+ * of all blocks at the start's height.
+ */
+export function freeSpot(others: Box[], size: { width: number; height: number }, start: { x: number; y: number }, bottom: number, gap = 16) {
+  const hits = (x: number, y: number) =>
+    others.find((o) => x < o.right + gap && x + size.width + gap > o.left && y < o.bottom + gap && y + size.height + gap > o.top);
+  let y = start.y;
+  for (let hit = hits(start.x, y); hit; hit = hits(start.x, y)) y = hit.bottom + gap;
+  if (y + size.height <= bottom || others.length === 0) return { x: start.x, y };
+  const right = Math.max(...others.map((o) => o.right));
+  return { x: right + 2 * gap, y: start.y };
+}
+
 export interface WorkspaceChange {
   /** Blockly event type: create, delete, change, move. */
   type: string;
@@ -137,6 +159,11 @@ export const BlocklyWorkspace = forwardRef<BlocklyWorkspaceHandle, Props>(functi
       grid: { spacing: 24, length: 2, colour: '#dde2e8', snap: false },
     });
     ws.current = workspace;
+    // Dropdowns (the goal and item pickers) may use the whole page: Blockly bounds them by the
+    // last injected workspace, which cuts the goal grid off in the tutorial's small workspace.
+    const pageBounds = () => Blockly.DropDownDiv.setBoundsElement(document.body);
+    pageBounds();
+    div.addEventListener('pointerdown', pageBounds, true);
     setMacroNames(workspace, macroNames ?? []);
     load(initial);
 
@@ -180,6 +207,7 @@ export const BlocklyWorkspace = forwardRef<BlocklyWorkspaceHandle, Props>(functi
     const observer = new ResizeObserver(() => Blockly.svgResize(workspace));
     observer.observe(div);
     return () => {
+      div.removeEventListener('pointerdown', pageBounds, true);
       observer.disconnect();
       workspace.removeChangeListener(listener);
       workspace.dispose();
@@ -205,13 +233,21 @@ export const BlocklyWorkspace = forwardRef<BlocklyWorkspaceHandle, Props>(functi
     addBlock: (type, fields) => {
       const w = ws.current;
       if (!w) return null;
+      const block = Blockly.serialization.blocks.append({ type, fields }, w) as Blockly.BlockSvg;
+      // In free space: never on top of another block (a call dropped over a define looks
+      // connected to it but is not run). Start at the visible top-left, go down past any block
+      // in the way, and if the view is full, go right of everything.
       const metrics = w.getMetrics();
       const scale = w.scale || 1;
-      // The top-left of what is visible, a little in, staggered so added blocks do not pile up.
-      const n = w.getTopBlocks(false).length % 6;
-      const x = metrics.viewLeft / scale + 30 + n * 16;
-      const y = metrics.viewTop / scale + 30 + n * 28;
-      const block = Blockly.serialization.blocks.append({ type, fields, x, y }, w) as Blockly.BlockSvg;
+      const view = { left: metrics.viewLeft / scale, top: metrics.viewTop / scale, bottom: (metrics.viewTop + metrics.viewHeight) / scale };
+      const others = w
+        .getTopBlocks(false)
+        .filter((b) => b.id !== block.id)
+        .map((b) => b.getBoundingRectangle());
+      const size = block.getHeightWidth();
+      const at = freeSpot(others, size, { x: view.left + 30, y: view.top + 30 }, view.bottom);
+      block.moveTo(new Blockly.utils.Coordinate(at.x, at.y));
+      w.scrollBoundsIntoView?.(block.getBoundingRectangle());
       try {
         Blockly.common.setSelected(block);
       } catch {
@@ -248,6 +284,7 @@ export const BlocklyWorkspace = forwardRef<BlocklyWorkspaceHandle, Props>(functi
     },
     openField: (blockId, field) => {
       const f = ws.current?.getBlockById(blockId)?.getField(field);
+      Blockly.DropDownDiv.setBoundsElement(document.body);
       try {
         f?.showEditor();
       } catch {

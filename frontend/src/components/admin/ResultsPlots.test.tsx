@@ -31,6 +31,17 @@ describe('ResultsPlots', () => {
     expect(band(0)).toBeLessThan(band(1));
   });
 
+  it('draws the per-session dots of plots C and D visibly (radius ≥ 3 px, opacity ≥ 0.5, a ring apart)', () => {
+    render(<ResultsPlots results={RESULTS} conditions={['ds', 'np']} generations={3} maxItems={6} />);
+    for (const panel of ['C', 'D']) {
+      for (const dot of within(screen.getByTestId(`plot-${panel}`)).getAllByTestId('session-dot')) {
+        expect(num(dot, 'r')).toBeGreaterThanOrEqual(3);
+        expect(num(dot, 'fill-opacity')).toBeGreaterThanOrEqual(0.5);
+        expect(dot.getAttribute('stroke')).toBe('#fff');
+      }
+    }
+  });
+
   it('draws one dot per session in every panel, jittered but near its value', () => {
     render(<ResultsPlots results={RESULTS} conditions={['ds', 'np']} generations={3} maxItems={6} />);
     const y = yScaleFor(6);

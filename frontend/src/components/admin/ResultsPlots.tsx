@@ -112,6 +112,10 @@ export function ErrorBar({ x, mean, low, high, y, fill, testId, cap = 4 }: { x: 
   );
 }
 
+/** Per-session dots: big and opaque enough to see on a laptop (a white ring keeps overlapping ones apart). */
+export const DOT_RADIUS = 3.4;
+export const DOT_OPACITY = 0.65;
+
 function Dots({ sessions, x, y, xOf, width, c }: { sessions: ResultSession[]; x: Scale; y: Scale; xOf: (s: ResultSession) => number; width: number; c: string }) {
   return (
     <g className="session-dots">
@@ -120,9 +124,11 @@ function Dots({ sessions, x, y, xOf, width, c }: { sessions: ResultSession[]; x:
           key={s.session_id}
           cx={x(xOf(s) + jitter(s.session_id, width))}
           cy={y(s.items_built) + jitter(`y${s.session_id}`, 4)}
-          r={2.6}
+          r={DOT_RADIUS}
           fill={c}
-          fillOpacity={0.28}
+          fillOpacity={DOT_OPACITY}
+          stroke="#fff"
+          strokeWidth={0.8}
           data-testid="session-dot"
           data-session={s.session_id}
         />

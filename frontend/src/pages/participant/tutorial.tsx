@@ -7,7 +7,7 @@ import type { Mode, SessionView } from '../../client';
 import { ItemIcon } from '../../components/ItemIcon';
 import { Inventory, Slots } from '../../components/StatePanel';
 import { PlanView } from '../../components/PlanView';
-import { CRAFTABLE_ITEMS, RAW_ITEMS, itemLabel, minutesText } from '../../craft/items';
+import { CRAFTABLE_ITEMS, RAW_ITEMS, isRaw, itemLabel, minutesText } from '../../craft/items';
 import { EMPTY_STATE, applyAction, runActions, type CraftState } from '../../craft/simulate';
 import { BlocklyWorkspace, type BlocklyWorkspaceHandle } from '../../blockly/BlocklyWorkspace';
 import { BLOCK, NONE, pickDpProgram, pickSearchProblem, type SerializedWorkspace } from '../../blockly/program';
@@ -105,6 +105,9 @@ export function CraftingPractice({ book, onEvent }: { book: Record<string, strin
 export function RecipeIntro({ session }: { session: SessionView }) {
   const book = session.recipe_book;
   const examples = ['wood_stick', session.goals[0]?.item].filter((x): x is string => !!x && !!book[x]);
+  // The example of crafting using up its inputs comes from this participant's own book.
+  const usedUpItem = examples.find((item) => book[item].some((i) => !isRaw(i)));
+  const usedUp = usedUpItem ? { item: usedUpItem, inputs: book[usedUpItem] } : null;
   return (
     <>
       <p>
@@ -121,7 +124,7 @@ export function RecipeIntro({ session }: { session: SessionView }) {
       </ul>
       <p>
         Items you craft go into your <strong>inventory</strong>, shown on the right with their counts. Crafting uses up the
-        crafted items you put in (a {itemLabel('wood_stick')} from two {itemLabel('wood_plank')}s takes both planks), so
+        crafted items you put in{usedUp ? ` (making a ${itemLabel(usedUp.item)} from ${usedUp.inputs.map((i) => itemLabel(i)).join(' and ')} uses them up)` : ''}, so
         complex items need several crafts. Raw materials never run out.
       </p>
     </>
