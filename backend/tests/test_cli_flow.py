@@ -41,3 +41,26 @@ def test_a_local_participant_link_is_warned_about(url, run, tmp_path, monkeypatc
     assert result.code == 0
     assert "participants on Prolific cannot reach" in result.err
     assert "NATPROG_PUBLIC_URL" in result.err
+
+
+def test_export_leaves_pilots_out_unless_asked(url, run, tmp_path) -> None:  # noqa: F811
+    import zipfile
+
+    from natprog.study import experiments, pilot, sessions
+    from natprog.study.config import ExperimentConfig
+
+    engine = make_engine(url)
+    with session_factory(engine)() as db:
+        made = experiments.create(db, ExperimentConfig(conditions=["dp"], generations=1))
+        experiments.launch(db, made, 1, live=False)
+        preview = pilot.start(db, made, None).session
+        sessions.advance(db, sessions.lock(db, preview.token), "instructions", agree=True)
+        experiment_id = made.id
+    engine.dispose()
+    plain, full = tmp_path / "plain.zip", tmp_path / "full.zip"
+    assert run(f"export {experiment_id} --out {plain}").code == 0
+    assert run(f"export {experiment_id} --out {full} --include-pilot").code == 0
+    with zipfile.ZipFile(plain) as z:
+        assert "PILOT-" not in z.read("participants.csv").decode()
+    with zipfile.ZipFile(full) as z:
+        assert "PILOT-" in z.read("participants.csv").decode()

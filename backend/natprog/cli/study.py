@@ -376,15 +376,20 @@ OutOpt = Annotated[Path, typer.Option("--out", help="File to write.", show_defau
 
 @app.command("export")
 def export_command(
-    experiment_id: IdArg, out: OutOpt, pseudonymise: PseudonymiseOpt = False
+    experiment_id: IdArg,
+    out: OutOpt,
+    pseudonymise: PseudonymiseOpt = False,
+    include_pilot: Annotated[
+        bool, typer.Option("--include-pilot", help="Add the experimenter's pilot sessions.")
+    ] = False,
 ) -> None:
     """Write an experiment's data as a zip: a CSV per table, events.jsonl, config, README,
-    bonus.csv."""
+    bonus.csv (pilot sessions left out unless --include-pilot)."""
     from natprog.study.export import write_export
 
     with database(read_only=True) as db:
         try:
-            info = write_export(db, experiment_id, out, pseudonymise)
+            info = write_export(db, experiment_id, out, pseudonymise, include_pilot=include_pilot)
         except OSError as err:
             raise ValueError(f"cannot write {out}: {err.strerror or err}") from None
     rows = info.rows
