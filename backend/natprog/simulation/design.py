@@ -10,7 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 
-from natprog.craftlite import CRAFTABLE, RULES, context, generation_seed
+from natprog.craftlite import context, generation_seed
+from natprog.simulation import hints
 from natprog.simulation.user import SessionConfig, SimulatedSession
 from natprog.systems import new_library
 
@@ -18,7 +19,7 @@ SYSTEMS = ("ds", "np")
 SESSION_COLUMNS = (
     "r", "batch", "generation", "system", "proposer", "items_built", "submissions",
     "library_size", "solver_calls", "solver_seconds", "seed", "library_size_end",
-    "library_entries",
+    "library_entries", "solver_timeouts",
 )  # fmt: skip
 
 # hint -> {hint -> cosine similarity}: every hint a simulated user can say, precomputed once.
@@ -37,8 +38,8 @@ class ChainSpec:
 
 
 def all_hints() -> list[str]:
-    """Every hint `hint_for` can produce: one per rule of every craftable item."""
-    return [f"craft {item} with {a} and {b}" for item in CRAFTABLE for a, b in RULES[item]]
+    """Every hint a simulated user can say (`simulation.hints`)."""
+    return hints.all_hints()
 
 
 def table_similarity(table: SimilarityTable) -> Callable[[str, list[str]], dict[str, float]]:
@@ -77,6 +78,7 @@ def run_chain(
             "seed": seed,
             "library_size_end": result.library_size_end,
             "library_entries": result.library_entries,
+            "solver_timeouts": result.solver_timeouts,
         }
         rows.append(row)
         if on_session is not None:

@@ -1,30 +1,56 @@
 """An idealised simulated user (paper, "Simulated Study").
 
-For each goal of the generation, the user asks the system for it with the hint the book
-implies. On success the plan is executed and the user moves on; on failure or timeout the
+For each goal of the generation, the user asks the system for it with a hint written as
+people write them (`simulation.hints`: paraphrases, typos, wrong items, …). On success the
+plan is executed and the user moves on; on failure or timeout the
 user first obtains the item's crafted inputs the same way (recursively), then asks again.
 The session ends when its simulated time runs out.
 """
 
 from __future__ import annotations
 
+import math
+import random
 from collections import Counter
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
-from natprog.craftlite import RAW, Context, hint_for, run
+from natprog.craftlite import RAW, Context, run
 from natprog.planning.proposers import get as get_proposer
 from natprog.planning.search import MAX_LEN, solve
+from natprog.simulation.hints import choose_style
+from natprog.simulation.hints import hint as styled_hint
 from natprog.systems import DSLibrary, NPLibrary, unique_size
 
-Mode = Literal["deterministic", "wallclock"]
+Mode = Literal["paper", "deterministic", "wallclock"]
 Similarity = Callable[[str, list[str]], Mapping[str, float]]
 
 # The deterministic clock charges each expansion what one costs on the machine the
 # simulation was calibrated on (2-core x86_64, ~300k expansions/s across curriculum
 # queries), so that a 10 s solver timeout is 3.3 M expansions whatever machine runs it.
 SECONDS_PER_EXPANSION = 3e-6
+# "paper" mode: the budget binds as the paper's did. The paper's planner is the literal
+# enumeration (planning/baseline.py). bench/planner_vs_baseline.py times it on 84 queries
+# that both planners finish (2026-12-15, this 2-core machine, shared and loaded); a fit of
+# its seconds on this planner's expansions for the same query gives
+#     paper_seconds(E) = exp(PAPER_A) * E ** PAPER_B   (R² in docs/simulation.md),
+# so a solver limit of T seconds on the paper's planner is budget_for(T) expansions here
+# (10 s ≈ 1,270), and a search is charged paper_seconds(its expansions) of session time.
+PAPER_A = -13.146
+PAPER_B = 2.162
+
+
+def paper_seconds(expansions: int) -> float:
+    """Seconds the paper's planner would have taken for a search of `expansions` here."""
+    return math.exp(PAPER_A) * max(expansions, 1) ** PAPER_B
+
+
+def budget_for(seconds: float) -> int:
+    """Expansions here that the paper's planner would spend in `seconds`."""
+    return max(1, int(math.exp((math.log(seconds) - PAPER_A) / PAPER_B)))
+
+
 # Time an idealised user needs to write one search problem (goal + templated hint).
 THINK_SECONDS = 5.0
 
@@ -35,9 +61,10 @@ class SessionConfig:
     solver_timeout: float = 10.0
     think_seconds: float = THINK_SECONDS
     seconds_per_expansion: float = SECONDS_PER_EXPANSION
-    mode: Mode = "deterministic"
+    mode: Mode = "paper"
     proposer: str = "distance"
     max_len: int = MAX_LEN
+    hints: str = "human"  # template (the book's recipe verbatim), human, or one style
 
 
 @dataclass
@@ -51,6 +78,7 @@ class SessionResult:
     library_size: int = 0
     library_size_end: int = 0
     library_entries: int = 0
+    solver_timeouts: int = 0  # requests the budget cut short
     built: list[str] = field(default_factory=list)
     requests: list[tuple[str, str]] = field(default_factory=list)  # (item, status)
 
@@ -69,6 +97,7 @@ class SimulatedSession:
         self.similarity = similarity
         self.state = ctx.start
         self.clock = 0.0
+        self.rng = random.Random(f"sim/hints/{ctx.seed}")
         self.result = SessionResult(library_size=unique_size(library), library_entries=len(library))
 
     @property
@@ -82,12 +111,20 @@ class SimulatedSession:
             self.clock = cfg.session_seconds
             return False
         self.clock += cfg.think_seconds
-        hint = hint_for(self.ctx.book, item)
+        a, b = self.ctx.book.recipe(item)
+        hint = styled_hint(item, a, b, choose_style(self.rng, cfg.hints))
         timeout = min(cfg.solver_timeout, self.time_left)
         similarity = None
         if get_proposer(cfg.proposer).needs_similarity and self.similarity is not None:
             similarity = self.similarity(hint, [e.hint for e in self.library.entries])
-        if cfg.mode == "deterministic":
+        if cfg.mode == "paper":
+            result = solve(
+                self.library, self.ctx.book, self.state, item, hint,
+                proposer=cfg.proposer, similarity=similarity, timeout=None,
+                max_expansions=budget_for(timeout), max_len=cfg.max_len,
+            )  # fmt: skip
+            spent = paper_seconds(result.expansions)
+        elif cfg.mode == "deterministic":
             budget = max(1, int(timeout / cfg.seconds_per_expansion))
             result = solve(
                 self.library, self.ctx.book, self.state, item, hint,
@@ -108,6 +145,7 @@ class SimulatedSession:
         self.result.solver_calls += 1
         self.result.solver_seconds += spent
         self.result.requests.append((item, result.status))
+        self.result.solver_timeouts += result.status == "timeout"
         if not result.solved:
             return False
         before = self.state
