@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import secrets
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -114,8 +115,27 @@ CODE_FIELDS = (
 )
 
 
-def _code() -> str:
+def new_code() -> str:
+    """A fresh random code: only for a config being created (then stored with it)."""
     return secrets.token_hex(4).upper()
+
+
+def derived_code(completion_code: str, field: str) -> str:
+    """The code a stored config that predates `field` gets: a function of its completion
+    code, so that every read (and the migration that stores it) gives the same one. It
+    reveals nothing about the completion code (a hash of it)."""
+    digest = hashlib.sha256(f"natprog:{field}:{completion_code}".encode()).hexdigest()
+    return digest[:8].upper()
+
+
+def fill_missing_codes(data: dict[str, Any]) -> dict[str, Any]:
+    """A copy of a stored config with the codes it lacks derived from its completion code.
+    A config with no completion code is a new one: its codes are drawn at random."""
+    completion = data.get("completion_code")
+    if not isinstance(completion, str):
+        return data
+    missing = [f for f in CODE_FIELDS if f != "completion_code" and data.get(f) is None]
+    return {**data, **{f: derived_code(completion, f) for f in missing}} if missing else data
 
 
 class ExperimentConfig(BaseModel):
@@ -141,13 +161,13 @@ class ExperimentConfig(BaseModel):
     max_library_entries: int = Field(default=400, ge=1, le=5000)
     max_macro_actions: int = Field(default=1000, ge=1, le=10_000)
     grace_minutes: float = Field(default=5.0, ge=0, le=120)
-    completion_code: str = Field(default_factory=_code, pattern=CODE)
-    no_place_code: str = Field(default_factory=_code, pattern=CODE)
+    completion_code: str = Field(default_factory=new_code, pattern=CODE)
+    no_place_code: str = Field(default_factory=new_code, pattern=CODE)
     # Codes of their own for a participant who declines consent, runs past a deadline, or
     # fails the comprehension check (each gets its own action on Prolific).
-    declined_code: str = Field(default_factory=_code, pattern=CODE)
-    timed_out_code: str = Field(default_factory=_code, pattern=CODE)
-    screened_out_code: str = Field(default_factory=_code, pattern=CODE)
+    declined_code: str = Field(default_factory=new_code, pattern=CODE)
+    timed_out_code: str = Field(default_factory=new_code, pattern=CODE)
+    screened_out_code: str = Field(default_factory=new_code, pattern=CODE)
     # Phase deadlines (DESIGN.md §6): heartbeats never extend a session past them.
     consent_minutes: float = Field(default=10.0, gt=0, le=120)  # consent + instructions
     questionnaire_minutes: float = Field(default=10.0, gt=0, le=120)
@@ -173,6 +193,13 @@ class ExperimentConfig(BaseModel):
     prolific_reward: float = Field(default=2.00, gt=0, le=500)
     prolific_estimated_minutes: int = Field(default=20, ge=1, le=24 * 60)
     auto_approve: bool = False
+
+    @model_validator(mode="before")
+    @classmethod
+    def _stable_codes(cls, data: Any) -> Any:
+        # A stored config from before a code field existed must show the same code on every
+        # read: never a random default (a payable code that changed between reads).
+        return fill_missing_codes(data) if isinstance(data, dict) else data
 
     @field_validator("proposer")
     @classmethod
