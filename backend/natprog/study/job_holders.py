@@ -22,9 +22,11 @@ from natprog.study import events
 from natprog.study.states import ACTIVE_JOB, JobStatus
 
 # A holder beats every HEARTBEAT seconds; one silent for STALE seconds is presumed dead. With
-# the sweep also every HEARTBEAT seconds, a dead holder's jobs end within STALE + 2 HEARTBEAT.
+# the sweep also every HEARTBEAT seconds, a dead holder's jobs end within STALE + 2 HEARTBEAT
+# (7 s: issue 8 asks for 10). STALE leaves room for a loaded machine (3 s failed queued
+# searches at load 18 on 2 cores).
 HEARTBEAT = 1.0
-STALE = 3.0
+STALE = 5.0
 # A work horse runs at a lower CPU priority (NATPROG_WORKER_NICE): on a saturated machine its
 # heartbeat lags by seconds (measured: jobs failed as lost at load 36 on 2 cores with 3 s), so
 # its jobs get longer before they are presumed lost. A horse that dies is reported at once by

@@ -161,7 +161,8 @@ def wait_status(
         job = job_row(database_url, job_id)
         if job.status in statuses:
             return job
-        assert time.monotonic() < deadline, f"job {job_id} is {job.status} after {timeout} s"
+        late = f"job {job_id} is {job.status} ({job.error}) after {timeout} s"
+        assert time.monotonic() < deadline, late
         time.sleep(0.02)
 
 
