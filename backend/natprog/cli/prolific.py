@@ -133,8 +133,9 @@ def exclude_command(
 
 
 def _money(value: float | None, currency: str) -> str:
-    symbol = {"GBP": "£", "USD": "$"}.get(currency, "")
-    return "?" if value is None else f"{symbol}{value:.2f}"
+    from natprog.study.money import money
+
+    return money(value, currency)
 
 
 @prolific_app.command("pay")

@@ -23,6 +23,7 @@ from natprog.study.export_tables import (
     csv_columns,
     table_of,
 )
+from natprog.study.money import current_currency, money
 
 # A column added without a description still exports (a test makes sure none ships so).
 UNDESCRIBED = "(not described yet)"
@@ -107,7 +108,9 @@ def readme(
         "- `export.json`: the software that wrote this export (package version, git commit), "
         "when, which variant, the row counts, and the configuration.",
         "- `bonus.csv`: Prolific's bulk-bonus format, `PID,amount` without a header: "
-        "bonus_per_goal × goals built, for each completed session with a bonus above zero. It "
+        "bonus_per_goal × goals built, for each completed session with a bonus above zero, in "
+        f"{current_currency()} (NATPROG_PROLIFIC_CURRENCY: what Prolific pays in; bonus_per_goal "
+        f"{money(config.bonus_per_goal, current_currency())}). It "
         "is pasted into Prolific as it is, so it is not neutralised (PIDs are letters, digits, "
         "`_` and `-`).",
         "",

@@ -18,6 +18,7 @@ from natprog.db.models import Experiment, PlannerJob, Slot, StudySession, utcnow
 from natprog.study import deadlines, events, library_store, limits
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict, Invalid, Unauthorized
+from natprog.study.money import current_currency, money
 from natprog.study.prolific import completion_url
 from natprog.study.states import ACTIVE_JOB, LibraryStatus, Phase, SessionStatus, SlotStatus
 from natprog.systems import DPError, DPLibrary, Library, unique_size
@@ -221,6 +222,7 @@ def view(db: Session, session: StudySession) -> dict[str, Any]:
         "submissions": session.submissions,
         "questions": [q.model_dump() for q in config.questions],
         "bonus_per_goal": config.bonus_per_goal,
+        "currency": current_currency(),
         "solver_timeout": config.solver_timeout,
         "workspace": session.workspace,
         "workspace_rev": session.workspace_rev,
@@ -251,14 +253,17 @@ def end_code(session: StudySession, config: ExperimentConfig) -> str | None:
     return None
 
 
-def fill(text: str, config: ExperimentConfig) -> str:
-    """The placeholders a study text may use, filled in from the config."""
+def fill(text: str, config: ExperimentConfig, currency: str | None = None) -> str:
+    """The placeholders a study text may use, filled in from the config; amounts in the
+    currency Prolific pays in (NATPROG_PROLIFIC_CURRENCY unless `currency` is given)."""
+    currency = currency or current_currency()
     minutes = config.session_minutes
     values = {
         "minutes": f"{minutes:g} minute" + ("" if minutes == 1 else "s"),
         "goals": str(config.goals_per_generation),
-        "bonus": f"${config.bonus_per_goal:.2f}",
-        "max_bonus": f"${config.bonus_per_goal * config.goals_per_generation:.2f}",
+        "bonus": money(config.bonus_per_goal, currency),
+        "max_bonus": money(config.bonus_per_goal * config.goals_per_generation, currency),
+        "currency": currency,
     }
     for key, value in values.items():
         text = text.replace("{" + key + "}", value)

@@ -22,9 +22,4 @@ export function prolificApi(token: string) {
 
 export type ProlificApi = ReturnType<typeof prolificApi>;
 
-/** £1.50 / $1.50: Prolific pays in GBP or USD. */
-export function money(amount: number | null | undefined, currency: string): string {
-  if (amount === null || amount === undefined) return '?';
-  const symbol = currency === 'GBP' ? '£' : currency === 'USD' ? '$' : `${currency} `;
-  return `${symbol}${amount.toFixed(2)}`;
-}
+export { money } from '../money';

@@ -44,6 +44,10 @@ export const PayBodyDefaults = {
   "dry_run": true
 } as const satisfies Partial<components['schemas']['PayBody']>;
 
+export const PublicInfoDefaults = {
+  "currency": "GBP"
+} as const satisfies Partial<components['schemas']['PublicInfo']>;
+
 export const PublishBodyDefaults = {
   "draft": false
 } as const satisfies Partial<components['schemas']['PublishBody']>;
@@ -58,6 +62,7 @@ export const SessionViewDefaults = {
   "comprehension_passed": true,
   "consent_text": "",
   "contact": "",
+  "currency": "GBP",
   "data_retention": "",
   "ethics_reference": "",
   "instructions_text": "",

@@ -1701,6 +1701,12 @@ export interface components {
         PublicInfo: {
             /** Bonus Per Goal */
             bonus_per_goal: number;
+            /**
+             * Currency
+             * @description GBP or USD: what bonuses are paid in.
+             * @default GBP
+             */
+            currency: string;
             /** Goals Per Generation */
             goals_per_generation: number;
             /** Id */
@@ -1890,6 +1896,12 @@ export interface components {
              * @default
              */
             contact: string;
+            /**
+             * Currency
+             * @description GBP or USD (NATPROG_PROLIFIC_CURRENCY): bonuses are paid in it.
+             * @default GBP
+             */
+            currency: string;
             /**
              * Data Retention
              * @default

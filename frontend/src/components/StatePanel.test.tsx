@@ -44,7 +44,12 @@ describe('StatePanel', () => {
     expect(screen.getByTestId('goal-clock')).toHaveAttribute('data-built', 'false');
     expect(screen.getByTestId('goal-tick-clock')).toHaveTextContent('');
     expect(screen.getByTestId('goal-tick-clock')).toHaveAccessibleName('not built yet');
-    expect(screen.getByTestId('score')).toHaveTextContent('2 / 3 built · $0.80 bonus');
+    expect(screen.getByTestId('score')).toHaveTextContent('2 / 3 built · £0.80 bonus');
     expect(screen.getByTestId('slot-1')).toHaveAttribute('data-item', 'stone');
+  });
+
+  it('shows the bonus in the currency Prolific pays in', () => {
+    render(<StatePanel goals={goals} inventory={{}} slots={[]} bonusPerGoal={0.4} currency="USD" />);
+    expect(screen.getByTestId('score')).toHaveTextContent('2 / 3 built · $0.80 bonus');
   });
 });

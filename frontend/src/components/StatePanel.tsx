@@ -1,15 +1,18 @@
 import { ItemIcon } from './ItemIcon';
 import { RAW_ITEMS, itemLabel, itemOrder } from '../craft/items';
 import type { Goal } from '../client';
+import { money } from '../money';
 
 interface GoalsProps {
   goals: Goal[];
   bonusPerGoal?: number;
+  /** GBP or USD: what the bonus is paid in. */
+  currency?: string;
   /** Goals built by the last run, to make them stand out for a moment. */
   fresh?: string[];
 }
 
-export function GoalList({ goals, bonusPerGoal, fresh = [] }: GoalsProps) {
+export function GoalList({ goals, bonusPerGoal, currency = 'GBP', fresh = [] }: GoalsProps) {
   const built = goals.filter((g) => g.built).length;
   return (
     <section className="panel-section" aria-labelledby="goals-title">
@@ -17,7 +20,7 @@ export function GoalList({ goals, bonusPerGoal, fresh = [] }: GoalsProps) {
         Goals{' '}
         <span className="panel-title-note" data-testid="score">
           {built} / {goals.length} built
-          {bonusPerGoal ? ` · $${(built * bonusPerGoal).toFixed(2)} bonus` : ''}
+          {bonusPerGoal ? ` · ${money(built * bonusPerGoal, currency)} bonus` : ''}
         </span>
       </h2>
       <ul className="goal-list">
@@ -112,15 +115,16 @@ interface StatePanelProps {
   inventory: Record<string, number>;
   slots: string[];
   bonusPerGoal?: number;
+  currency?: string;
   freshGoals?: string[];
   changed?: Record<string, number>;
 }
 
 /** The right-hand state: goals with ticks, the two input slots, the inventory with counts. */
-export function StatePanel({ goals, inventory, slots, bonusPerGoal, freshGoals, changed }: StatePanelProps) {
+export function StatePanel({ goals, inventory, slots, bonusPerGoal, currency, freshGoals, changed }: StatePanelProps) {
   return (
     <div className="state-panel" data-testid="state-panel">
-      <GoalList goals={goals} bonusPerGoal={bonusPerGoal} fresh={freshGoals} />
+      <GoalList goals={goals} bonusPerGoal={bonusPerGoal} currency={currency} fresh={freshGoals} />
       <Slots slots={slots} />
       <Inventory inventory={inventory} changed={changed} />
     </div>

@@ -57,6 +57,7 @@ export function sessionView(over: Partial<SessionView> = {}): SessionView {
       { id: 'comments', text: 'Anything else?', kind: 'text' },
     ],
     bonus_per_goal: 0.4,
+    currency: 'GBP',
     solver_timeout: 30,
     workspace: null,
     workspace_rev: 0,

@@ -19,6 +19,7 @@ class PublicInfo(BaseModel):
     status: ExperimentStatus
     session_minutes: float
     bonus_per_goal: float
+    currency: str = Field(default="GBP", description="GBP or USD: what bonuses are paid in.")
     goals_per_generation: int
 
 
@@ -132,6 +133,9 @@ class SessionView(BaseModel):
     submissions: int
     questions: list[Question]
     bonus_per_goal: float
+    currency: str = Field(
+        default="GBP", description="GBP or USD (NATPROG_PROLIFIC_CURRENCY): bonuses are paid in it."
+    )
     solver_timeout: float
     workspace: dict[str, Any] | None
     workspace_rev: int

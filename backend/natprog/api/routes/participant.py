@@ -53,7 +53,7 @@ MAX_WORKSPACE_BYTES = 200_000
 @router.get(
     "/api/experiments/{experiment_id}/public", response_model=PublicInfo, responses=errors(404, 422)
 )
-def public_info(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
+def public_info(experiment_id: str, db: ReadDbDep, services: ServicesDep) -> dict[str, Any]:
     """What the entry page may show before a participant has a session."""
     experiment = experiments.get(db, experiment_id)
     config = experiments.config_of(experiment)
@@ -62,6 +62,7 @@ def public_info(experiment_id: str, db: ReadDbDep) -> dict[str, Any]:
         "status": experiment.status,
         "session_minutes": config.session_minutes,
         "bonus_per_goal": config.bonus_per_goal,
+        "currency": services.settings.prolific_currency,
         "goals_per_generation": config.goals_per_generation,
     }
 

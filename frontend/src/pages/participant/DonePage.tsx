@@ -2,6 +2,7 @@ import { useEffect, useState } from 'react';
 import { useSession } from './session';
 import { CompletionCode } from '../../components/CompletionCode';
 import { MessagePage } from '../../components/MessagePage';
+import { money } from '../../money';
 
 export const REDIRECT_SECONDS = 8;
 
@@ -29,7 +30,7 @@ export function DonePage() {
     <MessagePage title="Thank you!" tone="success" testId="done-page">
       <p>
         You have finished the study. You built <strong>{built}</strong> of {session.goals.length} goal items
-        {session.bonus_per_goal ? `, a bonus of $${(built * session.bonus_per_goal).toFixed(2)}` : ''}.
+        {session.bonus_per_goal ? `, a bonus of ${money(built * session.bonus_per_goal, session.currency)}` : ''}.
       </p>
       <CompletionCode code={code} url={url} />
       {url && !stay && (

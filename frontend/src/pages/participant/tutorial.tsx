@@ -5,6 +5,7 @@ import { useMemo, useRef, useState } from 'react';
 import { UiIcon } from '../../components/UiIcon';
 import type { Mode, SessionView } from '../../client';
 import { ItemIcon } from '../../components/ItemIcon';
+import { money } from '../../money';
 import { Inventory, Slots } from '../../components/StatePanel';
 import { PlanView } from '../../components/PlanView';
 import { CRAFTABLE_ITEMS, RAW_ITEMS, isRaw, itemLabel, minutesText } from '../../craft/items';
@@ -37,7 +38,7 @@ export function GoalIntro({ session }: { session: SessionView }) {
     <>
       <p>
         In <strong>{minutes}</strong>, build as many of these <strong>goal items</strong> as you can. Each goal you
-        build earns you a bonus of <strong>${session.bonus_per_goal.toFixed(2)}</strong>; building one once is enough.
+        build earns you a bonus of <strong>{money(session.bonus_per_goal, session.currency)}</strong>; building one once is enough.
       </p>
       <ul className="goal-preview">
         {session.goals.map((g) => (

@@ -191,6 +191,7 @@ export default function TaskPage() {
             inventory={session.inventory}
             slots={session.slots}
             bonusPerGoal={session.bonus_per_goal}
+            currency={session.currency}
             freshGoals={highlights.freshGoals}
             changed={highlights.changed}
           />
