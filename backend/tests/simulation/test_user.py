@@ -1,3 +1,5 @@
+import pytest
+
 from natprog.craftlite import ALL_A, EMPTY, Context
 from natprog.simulation import SessionConfig, SimulatedSession
 from natprog.systems import new_library
@@ -56,3 +58,47 @@ def test_deterministic_mode_charges_expansions_at_a_fixed_cost() -> None:
     assert result.solver_seconds > 0
     runs = [SimulatedSession(new_library("np"), _ctx(("hut",)), config).run() for _ in range(2)]
     assert runs[0].solver_seconds == runs[1].solver_seconds == result.solver_seconds
+
+
+def test_the_budget_is_calibrated_to_the_papers_planner() -> None:
+    from natprog.simulation.user import budget_for, paper_seconds
+
+    assert 1000 < budget_for(10.0) < 1600
+    assert paper_seconds(budget_for(10.0)) == pytest.approx(10.0, rel=0.01)
+    assert budget_for(30.0) > budget_for(10.0) > budget_for(2.0)
+
+
+def test_in_paper_mode_the_budget_binds_and_searches_consume_the_session() -> None:
+    from natprog.craftlite import context
+    from natprog.simulation import SessionConfig, SimulatedSession
+    from natprog.systems import new_library
+
+    result = SimulatedSession(
+        new_library("np"), context(3, 0.5), SessionConfig(proposer="naive")
+    ).run()
+    assert result.solver_timeouts > 0  # the 10 s limit cut searches short
+    assert result.solver_seconds > 20  # and they took a good part of the 120 s
+
+
+def test_simulated_hints_come_in_human_styles_not_the_books_template() -> None:
+    import random
+
+    from natprog.simulation.hints import HUMAN_STYLES, all_hints, choose_style, hint
+
+    rng = random.Random(0)
+    styles = {choose_style(rng, "human") for _ in range(200)}
+    assert styles == set(HUMAN_STYLES) and "template" not in styles
+    said = {hint("bed", "wood_stick", "wool", s) for s in HUMAN_STYLES}
+    assert len(said) == len(HUMAN_STYLES) and "craft bed with wood_stick and wool" not in said
+    assert "craft bed with wood_stick and wool" in all_hints()  # the template stays available
+
+
+def test_a_grid_cell_reports_the_difference_and_its_ci() -> None:
+    from natprog.simulation.grid import Grid, run_cell
+
+    cell, rows = run_cell(
+        Grid((5.0,), (10.0,), (0.5,), 2, 2, proposer="naive"), 5.0, 10.0, 0.5, None
+    )
+    assert cell["sessions"] == len(rows) == 8
+    assert cell["ci_low"] <= cell["diff"] <= cell["ci_high"]
+    assert cell["diff"] == pytest.approx(cell["np"] - cell["ds"])
