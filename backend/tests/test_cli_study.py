@@ -117,6 +117,45 @@ def test_create_from_json_with_json_output(url, run, tmp_path) -> None:
     assert experiment(url, data["id"]).config["generations"] == 12
 
 
+def test_create_without_a_public_url_says_the_cli_cannot_know_the_served_address(
+    url, run, tmp_path, monkeypatch
+) -> None:
+    monkeypatch.delenv("NATPROG_PUBLIC_URL")
+    get_settings.cache_clear()
+    config = tmp_path / "study.yaml"
+    config.write_text("name: Local\n")
+    result = run(f"experiment create --config {config}")
+    assert result.code == 0, result
+    experiment_id = result.out.split()[2]
+    assert f"participant URL: {participant_url('http://127.0.0.1:8000', experiment_id)}" in (
+        result.out.splitlines()
+    )
+    note, warning = result.err.splitlines()
+    assert note.startswith("note: NATPROG_PUBLIC_URL is not set and the CLI cannot know")
+    assert "natprog run`'s default, http://127.0.0.1:8000" in note
+    assert warning.startswith("warning: the participant link points at 127.0.0.1")
+    # --json keeps stdout parseable: the note and the warning go to stderr.
+    result = run(f"experiment create --config {config} --json")
+    assert result.json()["participant_url"].startswith("http://127.0.0.1:8000/study/")
+    assert len(result.err.splitlines()) == 2
+
+
+@pytest.mark.parametrize(
+    ("public", "warned"), [("https://study.example.org", False), ("http://localhost:9000", True)]
+)
+def test_create_with_a_public_url_uses_it_and_warns_only_when_local(
+    url, run, tmp_path, monkeypatch, public, warned
+) -> None:
+    monkeypatch.setenv("NATPROG_PUBLIC_URL", public)
+    get_settings.cache_clear()
+    config = tmp_path / "study.yaml"
+    config.write_text("name: Public\n")
+    result = run(f"experiment create --config {config} --json")
+    assert result.json()["participant_url"] == participant_url(public, result.json()["id"])
+    assert "note:" not in result.err
+    assert ("warning: the participant link points at localhost" in result.err) is warned
+
+
 @pytest.mark.parametrize(
     ("name", "text", "fragments"),
     [

@@ -160,10 +160,11 @@ def load_config(path: Path) -> ExperimentConfig:
 def _urls(experiment_id: str) -> dict[str, str]:
     from natprog.settings import get_settings
     from natprog.study.prolific import participant_url
-    from natprog.study.public_url import local_warning
+    from natprog.study.public_url import cli_base
 
-    base = get_settings().public_base_url.rstrip("/")
-    warning = local_warning(base)
+    base, note, warning = cli_base(get_settings())
+    if note:
+        typer.echo(f"note: {note}", err=True)
     if warning:
         typer.echo(f"warning: {warning}", err=True)
     return {

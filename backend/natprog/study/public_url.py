@@ -30,3 +30,19 @@ def public_base(settings: Settings, request: Request | None = None) -> tuple[str
     else:
         base, source = str(request.base_url).rstrip("/"), "served address"
     return base, source, local_warning(base)
+
+
+def cli_base(settings: Settings) -> tuple[str, str | None, str | None]:
+    """(base URL, note, warning) for the CLI, which talks to the database, not to a server,
+    so it cannot know the address one serves on: NATPROG_PUBLIC_URL when it is set (as the
+    console), else `natprog run`'s default address, with a note saying so."""
+    base, _, warning = public_base(settings)
+    if "public_base_url" in settings.model_fields_set:
+        return base, None, warning
+    note = (
+        "NATPROG_PUBLIC_URL is not set and the CLI cannot know the address a server serves on "
+        f"(it talks to the database only): these links use `natprog run`'s default, {base}. "
+        "The console shows the links for the address it is served on; set NATPROG_PUBLIC_URL "
+        "so that both give the same link."
+    )
+    return base, note, warning
