@@ -36,6 +36,7 @@ EXTERNAL: tuple[str, ...] = (
     "session_view",
     "load_scale",
     "scale_out",
+    "simulation_grid",
 )
 QUICK_FLAG = {name: ["--quick"] for name in BENCHMARKS if name != "memory"}
 OBSERVATIONS = RESULTS_DIR / "observations.md"  # written by hand after reading the figures
