@@ -126,10 +126,17 @@ def launch(api: Api, batches: int) -> str:
 
 
 def enter(api: Api, exp: str, pid: str) -> dict:
-    r = api.client.post(
-        f"/api/experiments/{exp}/enter",
-        json={"PROLIFIC_PID": pid, "STUDY_ID": "study", "SESSION_ID": f"s-{pid}"},
-    )
+    """Enter as the participant app does: a 503 ("nothing was saved, try again") is retried.
+    (The Postgres here is shared with other test suites; at its connection limit an entry
+    gets a 503.) Exactly-once assignment must hold across the retries too."""
+    for attempt in range(6):
+        r = api.client.post(
+            f"/api/experiments/{exp}/enter",
+            json={"PROLIFIC_PID": pid, "STUDY_ID": "study", "SESSION_ID": f"s-{pid}"},
+        )
+        if r.status_code != 503:
+            break
+        time.sleep(0.5 * (attempt + 1))
     assert r.status_code == 200, r.text
     return r.json()
 
