@@ -183,7 +183,7 @@ export default function TaskPage() {
               <UiIcon name="recipes" size={20} /> Recipe book
             </button>
             <button type="button" className="btn btn-book" onClick={() => modals.open('library')} data-testid="open-library">
-              <UiIcon name="library" size={20} /> Library <span className="count-badge">{session.library.length}</span>
+              <UiIcon name="library" size={20} /> Library <span className="count-badge" title="unique successful interactions">{session.library_size}</span>
             </button>
           </div>
           <StatePanel
