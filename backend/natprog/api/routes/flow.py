@@ -9,7 +9,7 @@ from fastapi import APIRouter, Depends, Request
 from pydantic import Field
 from sqlalchemy.orm import Session
 
-from natprog.api.deps import CallerDep, DbDep, ReadDbDep, ServicesDep, require_admin
+from natprog.api.deps import CallerDep, ServicesDep, require_admin
 from natprog.api.responses.common import ADMIN_AUTH, PARTICIPANT_AUTH, errors
 from natprog.api.responses.flow import (
     ComprehensionResult,
@@ -87,20 +87,24 @@ async def comprehension(body: ComprehensionBody, caller: CallerDep) -> dict[str,
     response_model=PilotLink,
     responses=errors(401, 404, 409, 422),
 )
-def start_pilot(
-    experiment_id: str, body: PilotBody, db: DbDep, services: ServicesDep, request: Request
+async def start_pilot(
+    experiment_id: str, body: PilotBody, services: ServicesDep, request: Request
 ) -> dict[str, Any]:
     """A preview link that walks the whole participant flow without taking a slot."""
-    made = pilot.start(db, experiments.get(db, experiment_id), body.condition)
+
+    def work(db: Session) -> dict[str, Any]:
+        made = pilot.start(db, experiments.get(db, experiment_id), body.condition)
+        return {
+            "session_id": made.session.id,
+            "token": made.session.token,
+            "condition": made.session.condition,
+            "generation": made.session.generation,
+            "chain_id": made.session.chain_id,
+        }
+
+    made = await services.write(work)
     base, _, _ = public_base(services.settings, request)
-    return {
-        "session_id": made.session.id,
-        "token": made.session.token,
-        "url": f"{base}/study/{experiment_id}?pilot={made.session.token}",
-        "condition": made.session.condition,
-        "generation": made.session.generation,
-        "chain_id": made.session.chain_id,
-    }
+    return {**made, "url": f"{base}/study/{experiment_id}?pilot={made['token']}"}
 
 
 @admin.put(
@@ -108,16 +112,21 @@ def start_pilot(
     response_model=ConfigUpdated,
     responses=errors(401, 404, 409, 422),
 )
-def update_config(experiment_id: str, config: ExperimentConfig, db: DbDep) -> dict[str, Any]:
+async def update_config(
+    experiment_id: str, config: ExperimentConfig, services: ServicesDep
+) -> dict[str, Any]:
     """Edit a draft's config (texts, questions, comprehension check, codes, deadlines)."""
-    experiment = experiments.update_config(db, experiments.get(db, experiment_id), config)
-    return experiments.summary(experiment)
+    return await services.write(
+        lambda db: experiments.summary(
+            experiments.update_config(db, experiments.get(db, experiment_id), config)
+        )
+    )
 
 
 @admin.get("/slots/{slot_id}/repair", response_model=RepairPlan, responses=errors(401, 404, 422))
-def repair_plan(slot_id: int, db: ReadDbDep) -> dict[str, Any]:
+async def repair_plan(slot_id: int, services: ServicesDep) -> dict[str, Any]:
     """What rejecting this slot's completed session would do (see POST …/reopen)."""
-    return slots.repair_plan(db, slot_id)
+    return await services.read(lambda db: slots.repair_plan(db, slot_id))
 
 
 @admin.get(
@@ -125,10 +134,8 @@ def repair_plan(slot_id: int, db: ReadDbDep) -> dict[str, Any]:
     response_model=ParticipantLink,
     responses=errors(401, 404, 422),
 )
-def link(
-    experiment_id: str, db: ReadDbDep, services: ServicesDep, request: Request
-) -> dict[str, Any]:
-    experiments.get(db, experiment_id)
+async def link(experiment_id: str, services: ServicesDep, request: Request) -> dict[str, Any]:
+    await services.read(lambda db: experiments.get(db, experiment_id))
     base, source, warning = public_base(services.settings, request)
     return {
         "participant_url": participant_url(base, experiment_id),

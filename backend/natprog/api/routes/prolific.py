@@ -7,7 +7,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, BackgroundTasks, Depends, Header, Request
 from pydantic import BaseModel, ConfigDict
 
-from natprog.api.deps import DbDep, ReadDbDep, ServicesDep, require_admin
+from natprog.api.deps import DbDep, ServicesDep, require_admin
 from natprog.api.responses.common import ADMIN_AUTH, errors
 from natprog.api.responses.prolific import (
     Approved,
@@ -46,8 +46,8 @@ class ExcludeBody(_Body):
 
 
 @admin.get("/experiments/{experiment_id}/prolific", response_model=ProlificStatus)
-def prolific_status(experiment_id: str, db: ReadDbDep, services: ServicesDep) -> dict[str, Any]:
-    return views.status(db, services.settings, experiment_id)
+async def prolific_status(experiment_id: str, services: ServicesDep) -> dict[str, Any]:
+    return await services.read(lambda db: views.status(db, services.settings, experiment_id))
 
 
 @admin.post("/experiments/{experiment_id}/prolific/publish", response_model=ProlificStatus)
@@ -82,10 +82,10 @@ def prolific_pay(
 
 
 @admin.post("/experiments/{experiment_id}/sessions/{session_id}/exclude", response_model=Excluded)
-def exclude_session(
-    experiment_id: str, session_id: int, body: ExcludeBody, db: DbDep
+async def exclude_session(
+    experiment_id: str, session_id: int, body: ExcludeBody, services: ServicesDep
 ) -> dict[str, Any]:
-    sync.exclude(db, experiment_id, session_id, body.excluded)
+    await services.write(lambda db: sync.exclude(db, experiment_id, session_id, body.excluded))
     return {"session_id": session_id, "excluded": body.excluded}
 
 
