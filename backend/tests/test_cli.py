@@ -343,7 +343,7 @@ BAD_INPUT = [
     (f"{RUN_DP} --library {{dp}} --program ' ; '", "the program is empty"),
     (f"{RUN_DP} --library {{np}} --program craft", "this is a np library, a dp library is needed"),
     (f"{RUN_DP} --library {{broken}} --program craft", "is not valid JSON"),
-    ("teach-dp --library {dp} --name plank --program craft", "a macro named 'plank' already"),
+    ("teach-dp --library {dp} --name plank --program craft", "a program named 'plank' already"),
     ("teach-dp --library {dp} --name craft --program craft", "'craft' is a primitive action"),
     ("teach-dp --library {dp} --name loop --program loop", "calls itself"),
     ("teach-dp --library {np} --name x --program craft", "this is a np library"),
