@@ -81,17 +81,31 @@ def pay(db: Session, client: ProlificClient, experiment_id: str, currency: str) 
     return _run(db, client, experiment_id, currency, pay=True)
 
 
+def _reload(db: Session, ids: list[int]) -> list[BonusPayment]:
+    """The payments' rows as they are now (another run may have moved them on)."""
+    return list(
+        db.scalars(
+            select(BonusPayment)
+            .where(BonusPayment.id.in_(ids))
+            .order_by(BonusPayment.id)
+            .execution_options(populate_existing=True)
+        )
+    )
+
+
 def _run(
     db: Session, client: ProlificClient | None, experiment_id: str, currency: str, pay: bool
 ) -> PayReport:
-    study = study_of(db, experiment_id)
+    """No transaction is open while Prolific answers (issue 8): each step commits what it
+    intends, asks Prolific, then records the answer in a short transaction of its own."""
+    study_id = study_of(db, experiment_id).study_id
     report = PayReport(currency=currency)
     recorded = {
         p.session_id: p
         for p in db.scalars(select(BonusPayment).where(BonusPayment.experiment_id == experiment_id))
     }
     report.paid_before_cents = sum(p.amount_cents for p in recorded.values() if p.status == "paid")
-    # 1. Record the intent for every session newly due.
+    # 1. Record the intent for every session newly due, committed before Prolific is asked.
     now = utcnow()
     for line in due(db, experiment_id):
         if line.session_id in recorded:
@@ -117,12 +131,16 @@ def _run(
     report.amount_cents = sum(line.amount_cents for line in report.lines)
     if client is None or not pending:
         return report
-    # 2. Set up one bulk for the intended payments that have none.
+    pending_ids = [p.id for p in pending]
+    # 2. Set up one bulk for the intended payments that have none. Only rows still
+    # 'intended' afterwards take the bulk: a run racing this one keeps its own (an unpaid
+    # bulk costs nothing).
     fresh = [p for p in pending if p.status == "intended"]
     if fresh:
         lines = [Line(p.session_id, p.prolific_pid, p.amount_cents, p.status) for p in fresh]
-        bulk = client.create_bonuses(study.study_id, _csv(lines))
-        for p in fresh:
+        bulk = client.create_bonuses(study_id, _csv(lines))
+        taken = [p for p in _reload(db, [p.id for p in fresh]) if p.status == "intended"]
+        for p in taken:
             p.status, p.bulk_id, p.fees_cents = "created", bulk.id, bulk.fees + bulk.vat
         events.log(
             db,
@@ -131,6 +149,8 @@ def _run(
             {"bulk_id": bulk.id, "amount": bulk.amount, "fees": bulk.fees, "vat": bulk.vat},
         )
         db.commit()
+    pending = [p for p in _reload(db, pending_ids) if p.status != "paid"]
+    db.commit()
     bulks: dict[str, list[BonusPayment]] = {}
     for p in pending:
         assert p.bulk_id is not None
@@ -141,10 +161,13 @@ def _run(
     report.total_cents = report.amount_cents + report.fees_cents
     if not pay:
         return report
-    # 3. Pay each bulk: 'paying' is recorded first, so an interruption is retried on this bulk.
+    # 3. Pay each bulk: 'paying' is committed first, so an interruption is retried on this
+    # bulk; Prolific pays a bulk at most once, so a racing run paying it too pays nothing more.
     for bid, rows in bulks.items():
-        for p in rows:
-            p.status = "paying"
+        ids = [p.id for p in rows]
+        for p in _reload(db, ids):
+            if p.status != "paid":
+                p.status = "paying"
         db.commit()
         try:
             client.pay_bonuses(bid)
@@ -154,8 +177,9 @@ def _run(
             else:
                 raise
         paid_at = utcnow()
-        for p in rows:
-            p.status, p.paid_at = "paid", paid_at
+        for p in _reload(db, ids):
+            if p.status != "paid":
+                p.status, p.paid_at = "paid", paid_at
         events.log(
             db,
             experiment_id,

@@ -73,9 +73,10 @@ def study_payload(
     }
 
 
-def _subscribe(client: ProlificClient, settings: Settings, row: ProlificStudy) -> None:
-    """Subscribe the server's webhook (once per workspace) and keep the signing secret.
-    A failure is logged, not raised: polling alone keeps the study in step."""
+def _subscribe(client: ProlificClient, settings: Settings) -> tuple[str | None, str | None] | None:
+    """Subscribe the server's webhook (once per workspace): (signing secret, subscription id).
+    Only Prolific is asked (no transaction is open). A failure is logged, not raised (None):
+    polling alone keeps the study in step."""
     target = settings.public_base_url.rstrip("/") + HOOK_PATH
     try:
         workspace = settings.prolific_workspace_id
@@ -84,21 +85,25 @@ def _subscribe(client: ProlificClient, settings: Settings, row: ProlificStudy) -
             if not found:
                 raise ProlificError("the account has no workspace")
             workspace = str(found[0]["id"])
-        row.hook_secret = client.hook_secret(workspace)
+        secret = client.hook_secret(workspace)
         existing = [
             s
             for s in client.subscriptions(workspace)
             if s.target_url == target and s.event_type == HOOK_EVENT
         ]
         sub = existing[0] if existing else client.subscribe(workspace, HOOK_EVENT, target)
-        row.subscription_id = sub.id
+        return secret, sub.id
     except ProlificError as err:
         log.warning("no Prolific webhook (polling only): %s", err)
+        return None
 
 
 def publish(
     db: Session, client: ProlificClient, settings: Settings, experiment_id: str, draft: bool
 ) -> ProlificStudy:
+    """Every Prolific request is made with no transaction open (on SQLite a transaction holds
+    the one write lock, and Prolific may take 20 s): state is read and committed first, and
+    each answer is stored in a short transaction of its own (issue 8)."""
     experiment = experiments.get(db, experiment_id)
     config = experiments.config_of(experiment)
     row = db.get(ProlificStudy, experiment_id)
@@ -112,9 +117,14 @@ def publish(
     places = open_slots(db, experiment_id)
     if places < 1:
         raise Conflict("no open slots: launch batches first (natprog experiment launch)")
+    db.commit()  # nothing is held while Prolific answers
     if row is None:
         base = settings.public_base_url
         created = client.create_study(study_payload(experiment_id, config, base, places))
+        row = db.get(ProlificStudy, experiment_id, populate_existing=True)
+        if row is not None:  # a publish running at the same time stored its draft first
+            db.commit()
+            raise Conflict(f"already being published on Prolific as study {row.study_id}")
         row = ProlificStudy(
             experiment_id=experiment_id,
             study_id=created.id,
@@ -125,11 +135,16 @@ def publish(
         db.add(row)
         events.log(db, experiment_id, "prolific_draft", {"study_id": created.id, "places": places})
         db.commit()
-        _subscribe(client, settings, row)
-        db.commit()
+        hook = _subscribe(client, settings)
+        if hook is not None:
+            row.hook_secret, row.subscription_id = hook
+            db.commit()
     if not draft:
-        published = client.transition_study(row.study_id, "PUBLISH")
+        study_id = row.study_id
+        published = client.transition_study(study_id, "PUBLISH")
+        row = db.get(ProlificStudy, experiment_id, populate_existing=True)
+        assert row is not None
         row.status = published.status
-        events.log(db, experiment_id, "prolific_published", {"study_id": row.study_id})
+        events.log(db, experiment_id, "prolific_published", {"study_id": study_id})
         db.commit()
     return row

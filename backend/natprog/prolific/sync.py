@@ -118,10 +118,8 @@ def apply_status(
     return Applied(new=True, freed=freed)
 
 
-def approve(db: Session, client: ProlificClient, experiment_id: str) -> int:
-    """Approve on Prolific every completed, non-excluded session awaiting review."""
-    study = study_of(db, experiment_id)
-    rows = (
+def _awaiting_approval(db: Session, experiment_id: str) -> list[ProlificSubmission]:
+    return list(
         db.execute(
             select(ProlificSubmission)
             .join(Participant, Participant.prolific_session_id == ProlificSubmission.id)
@@ -139,15 +137,28 @@ def approve(db: Session, client: ProlificClient, experiment_id: str) -> int:
         .unique()
         .all()
     )
-    if not rows:
+
+
+def approve(db: Session, client: ProlificClient, experiment_id: str) -> int:
+    """Approve on Prolific every completed, non-excluded session awaiting review. The list is
+    read and committed before Prolific is asked (no lock is held while it answers)."""
+    study_id = study_of(db, experiment_id).study_id
+    ids = [r.id for r in _awaiting_approval(db, experiment_id)]
+    db.commit()
+    if not ids:
         return 0
-    client.bulk_approve(study.study_id, [r.id for r in rows])
+    client.bulk_approve(study_id, ids)
     now = utcnow()
+    rows = db.scalars(
+        select(ProlificSubmission)
+        .where(ProlificSubmission.id.in_(ids))
+        .execution_options(populate_existing=True)
+    ).all()
     for r in rows:
         r.approved_at, r.status = now, "APPROVED"
-    events.log(db, experiment_id, "prolific_approved", {"submissions": [r.id for r in rows]})
+    events.log(db, experiment_id, "prolific_approved", {"submissions": ids})
     db.commit()
-    return len(rows)
+    return len(ids)
 
 
 def exclude(db: Session, experiment_id: str, session_id: int, excluded: bool = True) -> None:
@@ -175,29 +186,41 @@ def exclude(db: Session, experiment_id: str, session_id: int, excluded: bool = T
     db.commit()
 
 
+def _locked_study(db: Session, experiment_id: str) -> ProlificStudy:
+    """The study's row as it is now, to write the answer Prolific just gave."""
+    study = db.get(ProlificStudy, experiment_id, populate_existing=True)
+    assert study is not None
+    return study
+
+
 def update_places(
     db: Session, client: ProlificClient, experiment_id: str, statuses: dict[str, str] | None = None
 ) -> int:
-    """Set total_available_places so that Prolific never recruits into a full chain."""
+    """Set total_available_places so that Prolific never recruits into a full chain. The
+    target is computed and committed before Prolific is asked; a change made meanwhile is
+    caught by the next webhook or poll."""
     study = study_of(db, experiment_id)
+    study_id, before, remote_status = study.study_id, study.places, study.status
+    db.commit()
     if statuses is None:
-        statuses = {s.id: s.status for s in client.submissions(study.study_id)}
+        statuses = {s.id: s.status for s in client.submissions(study_id)}
     places = target_places(db, experiment_id, statuses)
-    if places != study.places and study.status != "COMPLETED":
-        try:
-            client.set_places(study.study_id, places)
-        except ProlificError as err:
-            if err.status is None or err.status >= 500:
-                raise
-            # Refused (e.g. below the places taken): keep polling; say so in the events.
-            log.warning("Prolific kept %d places instead of %d: %s", study.places, places, err)
-            events.log(
-                db, experiment_id, "prolific_places_refused", {"to": places, "why": err.message}
-            )
-            db.commit()
-            return study.places
-        events.log(db, experiment_id, "prolific_places", {"from": study.places, "to": places})
-        study.places = places
+    db.commit()
+    if places == before or remote_status == "COMPLETED":
+        return places
+    try:
+        client.set_places(study_id, places)
+    except ProlificError as err:
+        if err.status is None or err.status >= 500:
+            raise
+        # Refused (e.g. below the places taken): keep polling; say so in the events.
+        log.warning("Prolific kept %d places instead of %d: %s", before, places, err)
+        events.log(db, experiment_id, "prolific_places_refused", {"to": places, "why": err.message})
+        db.commit()
+        return before
+    study = _locked_study(db, experiment_id)
+    events.log(db, experiment_id, "prolific_places", {"from": study.places, "to": places})
+    study.places = places
     db.commit()
     return places
 
@@ -210,42 +233,58 @@ FOLLOW = {
 }
 
 
+def _set_study_status(db: Session, experiment_id: str, status: str) -> ProlificStudy:
+    study = _locked_study(db, experiment_id)
+    study.status = status
+    return study
+
+
 def follow_status(
     db: Session, client: ProlificClient, study: ProlificStudy, experiment_status: str
 ) -> None:
     """Pausing, resuming or finishing the experiment pauses, resumes or stops the study, so
-    Prolific does not send people to an experiment that would turn them away."""
+    Prolific does not send people to an experiment that would turn them away. Called with
+    no transaction open; the answer is stored in a short one."""
     action, when = FOLLOW.get(experiment_status, ("", set()))
     if study.status in when:
-        study.status = client.transition_study(study.study_id, action).status
+        status = client.transition_study(study.study_id, action).status
+        study = _set_study_status(db, study.experiment_id, status)
         events.log(db, study.experiment_id, "prolific_study", {"action": action})
         db.commit()
 
 
 def sync(db: Session, client: ProlificClient, experiment_id: str) -> SyncReport:
-    """One full poll: statuses, freed slots, approvals (if auto), places."""
+    """One full poll: statuses, freed slots, approvals (if auto), places. No transaction is
+    open while Prolific answers (issue 8): each step reads and commits, asks Prolific, then
+    applies the answer in a short write transaction of its own."""
     study = study_of(db, experiment_id)
     experiment = db.get(Experiment, experiment_id)
     assert experiment is not None
+    study_id, experiment_status = study.study_id, experiment.status
+    auto_approve = ExperimentConfig.model_validate(experiment.config).auto_approve
+    db.commit()
     report = SyncReport()
-    remote = client.get_study(study.study_id)
-    study.status = remote.status
-    follow_status(db, client, study, experiment.status)
-    subs = client.submissions(study.study_id)
+    remote = client.get_study(study_id)
+    study = _set_study_status(db, experiment_id, remote.status)
+    db.commit()
+    follow_status(db, client, study, experiment_status)
+    subs = client.submissions(study_id)
     for s in subs:
         result = apply_status(db, experiment_id, s.id, s.participant_id, s.status, "poll")
         if result.new:
             report.changed += 1
             if result.freed is not None:
                 report.freed.append(result.freed)
-    if ExperimentConfig.model_validate(experiment.config).auto_approve:
+    if auto_approve:
         report.approved = approve(db, client, experiment_id)
     statuses = {s.id: s.status for s in subs}
     for r in db.scalars(
         select(ProlificSubmission).where(ProlificSubmission.experiment_id == experiment_id)
     ):
         statuses[r.id] = r.status  # approvals just made, webhooks newer than the list
+    db.commit()
     report.places = update_places(db, client, experiment_id, statuses)
+    study = _locked_study(db, experiment_id)
     study.synced_at = utcnow()
     db.commit()
     return report
@@ -257,6 +296,7 @@ def sync_all(db: Session, client: ProlificClient) -> dict[str, SyncReport]:
     ids = db.scalars(
         select(ProlificStudy.experiment_id).where(ProlificStudy.status.in_(ACTIVE_STUDY))
     ).all()
+    db.commit()  # the list is read; nothing is held while each study is polled
     for experiment_id in ids:
         try:
             out[experiment_id] = sync(db, client, experiment_id)
