@@ -32,9 +32,13 @@ class FakeLLM(BaseHTTPRequestHandler):
             self.end_headers()
             self.wfile.write(b"model not loaded")
             return
-        body = b"not json" if server.fault == "garbage" else json.dumps(
-            {"choices": [{"message": {"role": "assistant", "content": server.reply}}]}
-        ).encode()
+        body = (
+            b"not json"
+            if server.fault == "garbage"
+            else json.dumps(
+                {"choices": [{"message": {"role": "assistant", "content": server.reply}}]}
+            ).encode()
+        )
         self.send_response(200)
         self.send_header("Content-Type", "application/json")
         self.send_header("Content-Length", str(len(body)))
