@@ -14,8 +14,15 @@ Condition = Literal["dp", "ds", "np"]
 CONDITIONS: tuple[Condition, ...] = ("dp", "ds", "np")
 
 
+# A config is both a request body and part of responses: forbid unknown fields in requests,
+# and since the server always sends every field, list defaulted fields as required in the
+# response (serialisation) schema (the request schema, built apart by FastAPI, keeps them
+# optional).
+SCHEMA_CONFIG = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True)
+
+
 class Question(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = SCHEMA_CONFIG
 
     id: str = Field(pattern=r"^[a-z0-9_]{1,40}$")
     text: str = Field(min_length=1, max_length=500)
@@ -36,7 +43,7 @@ DEFAULT_QUESTIONS = [
 class ComprehensionQuestion(BaseModel):
     """A multiple-choice check after the tutorial; `answer` is the index of the right option."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = SCHEMA_CONFIG
 
     id: str = Field(pattern=r"^[a-z0-9_]{1,40}$")
     text: str = Field(min_length=1, max_length=500)
@@ -139,12 +146,14 @@ def fill_missing_codes(data: dict[str, Any]) -> dict[str, Any]:
 
 
 class ExperimentConfig(BaseModel):
-    """Everything that defines an experiment; stored with it as JSON."""
+    """Everything that defines an experiment; stored with it as JSON. Defaults are given as
+    `default=` where they can be (pydantic copies mutable ones per instance), so the OpenAPI
+    schema states them; the codes are drawn at random, so they have none."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = SCHEMA_CONFIG
 
     name: str = Field(default="CraftLite study", min_length=1, max_length=200)
-    conditions: list[Condition] = Field(default_factory=lambda: list(CONDITIONS), min_length=1)
+    conditions: list[Condition] = Field(default=list(CONDITIONS), min_length=1)
     generations: int = Field(default=12, ge=1, le=100)
     session_minutes: float = Field(default=10.0, gt=0, le=120)
     solver_timeout: float = Field(default=30.0, gt=0, le=300)
@@ -172,7 +181,7 @@ class ExperimentConfig(BaseModel):
     consent_minutes: float = Field(default=10.0, gt=0, le=120)  # consent + instructions
     questionnaire_minutes: float = Field(default=10.0, gt=0, le=120)
     max_minutes: float = Field(default=60.0, gt=0, le=24 * 60)  # Prolific's maximum time
-    questions: list[Question] = Field(default_factory=lambda: list(DEFAULT_QUESTIONS))
+    questions: list[Question] = Field(default=DEFAULT_QUESTIONS)
     # The participant-facing text (Markdown, rendered sanitised by the app).
     consent_text: str = Field(default=DEFAULT_CONSENT_TEXT, min_length=1, max_length=20_000)
     ethics_reference: str = Field(default="", max_length=500)
@@ -180,7 +189,7 @@ class ExperimentConfig(BaseModel):
     data_retention: str = Field(default="", max_length=2000)
     instructions_text: str = Field(default="", max_length=20_000)  # shown before the tutorial
     # Off by default (the app as before); DEFAULT_COMPREHENSION is the console's example.
-    comprehension: list[ComprehensionQuestion] = Field(default_factory=list, max_length=20)
+    comprehension: list[ComprehensionQuestion] = Field(default=[], max_length=20)
     comprehension_attempts: int = Field(default=2, ge=1, le=10)
     # Publishing on Prolific (natprog.prolific.publish): the study's public text, its base
     # reward in pounds or dollars (NATPROG_PROLIFIC_CURRENCY), the time Prolific tells

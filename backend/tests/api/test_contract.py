@@ -168,3 +168,67 @@ def test_a_conflict_carries_its_code(client) -> None:
     )
     assert r.status_code == 409
     assert ErrorBody.model_validate(r.json()).code in ("wrong_phase", None)
+
+
+def _refs(node: Any, out: set[str]) -> None:
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key == "$ref":
+                out.add(value.rsplit("/", 1)[-1])
+            else:
+                _refs(value, out)
+    elif isinstance(node, list):
+        for value in node:
+            _refs(value, out)
+
+
+def _reachable(schema: dict[str, Any], part: str) -> set[str]:
+    """The component schemas the `part` ("responses" or "requestBody") of some operation uses."""
+    components = schema["components"]["schemas"]
+    todo: set[str] = set()
+    for _, _, op in _operations(schema):
+        _refs(op.get(part, {}), todo)
+    seen: set[str] = set()
+    while todo:
+        name = todo.pop()
+        if name not in seen:
+            seen.add(name)
+            _refs(components[name], todo)
+    return seen
+
+
+def test_answers_list_every_field_as_required(schema) -> None:
+    """The server always sends a defaulted field, so the response schema requires it (and the
+    generated TypeScript type is not optional). ErrorBody alone has fields the handlers omit."""
+    components = schema["components"]["schemas"]
+    answers = _reachable(schema, "responses") - {"ErrorBody"}
+    assert {"SessionView", "ExperimentView", "ExperimentConfig-Output"} <= answers
+    for name in answers:
+        props = set(components[name].get("properties", {}))
+        assert props <= set(components[name].get("required", [])), (name, props)
+    assert components["ErrorBody"]["required"] == ["detail"]
+
+
+def test_request_bodies_keep_defaults_optional_and_state_them(schema) -> None:
+    """A client may leave a defaulted field out of a request; the schema says what it gets."""
+    components = schema["components"]["schemas"]
+    config = components["ExperimentConfig-Input"]
+    assert "required" not in config
+    assert config["properties"]["conditions"]["default"] == ["dp", "ds", "np"]
+    assert config["properties"]["comprehension"]["default"] == []
+    assert [q["id"] for q in config["properties"]["questions"]["default"]] == [
+        "difficulty",
+        "strategy",
+        "comments",
+    ]
+    assert "ExperimentConfig-Input" not in _reachable(schema, "responses")
+
+
+def test_a_view_sends_every_field_its_schema_requires(client, schema) -> None:
+    components = schema["components"]["schemas"]
+    r = client.post("/api/admin/experiments", json={"name": "required"}, headers=ADMIN)
+    assert r.status_code == 201, r.text
+    view = r.json()
+    assert set(view) == set(components["ExperimentView"]["required"])
+    assert set(view["config"]) == set(components["ExperimentConfig-Output"]["required"])
+    assert view["config"]["conditions"] == ["dp", "ds", "np"]

@@ -10,7 +10,13 @@ export const ExperimentConfigDefaults = {
   "auto_approve": false,
   "base_seed": 0,
   "bonus_per_goal": 0.4,
+  "comprehension": [],
   "comprehension_attempts": 2,
+  "conditions": [
+    "dp",
+    "ds",
+    "np"
+  ],
   "consent_minutes": 10,
   "consent_text": "This is a research study about how people teach computers. You will play **CraftLite**, a\ncrafting game, by instructing a computer program with visual blocks.\n\n## What you will do\n\n- Read short instructions and try the blocks (about 3 minutes).\n- Build as many of {goals} goal items as you can in **{minutes}**.\n- Answer a few short questions (about 2 minutes).\n\n## Payment\n\nYou are paid the amount shown on Prolific, plus a bonus of **{bonus}** for every goal item you\nbuild (up to {max_bonus}).\n\n## Your data\n\nWe record what you do in this app (the blocks you use, what you run, what you open, and your\nanswers) with your Prolific ID, to pay you and for research. The data are analysed and\npublished without your Prolific ID. What the program learns from you may be shown to later\nparticipants, without any link to you.\n\n## Taking part is voluntary\n\nYou can stop at any time by closing this window and returning the study on Prolific, without\ngiving a reason. If you have questions, contact the researchers through Prolific.\n",
   "contact": "",
@@ -31,10 +37,80 @@ export const ExperimentConfigDefaults = {
   "prolific_reward": 2,
   "proposer": "distance",
   "questionnaire_minutes": 10,
+  "questions": [
+    {
+      "id": "difficulty",
+      "kind": "likert",
+      "text": "How difficult was the task? (1 = very easy, 7 = very hard)"
+    },
+    {
+      "id": "strategy",
+      "kind": "text",
+      "text": "Briefly, how did you go about building the goal items?"
+    },
+    {
+      "id": "comments",
+      "kind": "text",
+      "text": "Anything else you would like to tell us?"
+    }
+  ],
   "r": 0.5,
   "session_minutes": 10,
   "solver_timeout": 30
 } as const satisfies Partial<components['schemas']['ExperimentConfig']>;
+
+export const ExperimentConfigInputDefaults = {
+  "auto_approve": false,
+  "base_seed": 0,
+  "bonus_per_goal": 0.4,
+  "comprehension": [],
+  "comprehension_attempts": 2,
+  "conditions": [
+    "dp",
+    "ds",
+    "np"
+  ],
+  "consent_minutes": 10,
+  "consent_text": "This is a research study about how people teach computers. You will play **CraftLite**, a\ncrafting game, by instructing a computer program with visual blocks.\n\n## What you will do\n\n- Read short instructions and try the blocks (about 3 minutes).\n- Build as many of {goals} goal items as you can in **{minutes}**.\n- Answer a few short questions (about 2 minutes).\n\n## Payment\n\nYou are paid the amount shown on Prolific, plus a bonus of **{bonus}** for every goal item you\nbuild (up to {max_bonus}).\n\n## Your data\n\nWe record what you do in this app (the blocks you use, what you run, what you open, and your\nanswers) with your Prolific ID, to pay you and for research. The data are analysed and\npublished without your Prolific ID. What the program learns from you may be shown to later\nparticipants, without any link to you.\n\n## Taking part is voluntary\n\nYou can stop at any time by closing this window and returning the study on Prolific, without\ngiving a reason. If you have questions, contact the researchers through Prolific.\n",
+  "contact": "",
+  "data_retention": "",
+  "ethics_reference": "",
+  "generations": 12,
+  "goals_per_generation": 6,
+  "grace_minutes": 5,
+  "instructions_text": "",
+  "max_len": 5,
+  "max_library_entries": 400,
+  "max_macro_actions": 1000,
+  "max_macros_per_session": 40,
+  "max_minutes": 60,
+  "name": "CraftLite study",
+  "prolific_description": "A short game in which you teach a computer program to craft items.",
+  "prolific_estimated_minutes": 20,
+  "prolific_reward": 2,
+  "proposer": "distance",
+  "questionnaire_minutes": 10,
+  "questions": [
+    {
+      "id": "difficulty",
+      "kind": "likert",
+      "text": "How difficult was the task? (1 = very easy, 7 = very hard)"
+    },
+    {
+      "id": "strategy",
+      "kind": "text",
+      "text": "Briefly, how did you go about building the goal items?"
+    },
+    {
+      "id": "comments",
+      "kind": "text",
+      "text": "Anything else you would like to tell us?"
+    }
+  ],
+  "r": 0.5,
+  "session_minutes": 10,
+  "solver_timeout": 30
+} as const satisfies Partial<components['schemas']['ExperimentConfigInput']>;
 
 export const OkDefaults = {
   "ok": true
@@ -43,6 +119,10 @@ export const OkDefaults = {
 export const PayBodyDefaults = {
   "dry_run": true
 } as const satisfies Partial<components['schemas']['PayBody']>;
+
+export const PlanResultViewDefaults = {
+  "stats": {}
+} as const satisfies Partial<components['schemas']['PlanResultView']>;
 
 export const PublicInfoDefaults = {
   "currency": "GBP"
@@ -56,7 +136,12 @@ export const QuestionDefaults = {
   "kind": "text"
 } as const satisfies Partial<components['schemas']['Question']>;
 
+export const QuestionInputDefaults = {
+  "kind": "text"
+} as const satisfies Partial<components['schemas']['QuestionInput']>;
+
 export const SessionViewDefaults = {
+  "comprehension": [],
   "comprehension_attempts": 0,
   "comprehension_attempts_left": 0,
   "comprehension_passed": true,

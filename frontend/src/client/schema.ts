@@ -799,11 +799,11 @@ export interface components {
              * Completion Code
              * @description Once screened out.
              */
-            completion_code?: string | null;
+            completion_code: string | null;
             /** Passed */
             passed: boolean;
             /** Redirect Url */
-            redirect_url?: string | null;
+            redirect_url: string | null;
             /**
              * Screened Out
              * @description True: no attempts left, the session has ended.
@@ -937,12 +937,12 @@ export interface components {
              * N
              * @description Sessions the estimate rests on.
              */
-            n?: number | null;
+            n: number | null;
             /**
              * N Chains
              * @description Chains those sessions are in.
              */
-            n_chains?: number | null;
+            n_chains: number | null;
             /** P */
             p: number | null;
             /** Term */
@@ -981,7 +981,8 @@ export interface components {
          * @description Every error answer (4xx and 503): one readable sentence, and for the cases a client
          *     must react to (not just show) a machine-readable `code`, e.g. `time_up`, `job_running`,
          *     `workspace_conflict`, `expired`. Request validation (422) also carries pydantic's
-         *     `errors` list.
+         *     `errors` list. A plain BaseModel, not a ResponseModel: the error handlers (api/errors.py)
+         *     leave out `code` and `errors` where they do not apply, so the schema keeps them optional.
          */
         ErrorBody: {
             /**
@@ -1040,7 +1041,9 @@ export interface components {
         };
         /**
          * ExperimentConfig
-         * @description Everything that defines an experiment; stored with it as JSON.
+         * @description Everything that defines an experiment; stored with it as JSON. Defaults are given as
+         *     `default=` where they can be (pydantic copies mutable ones per instance), so the OpenAPI
+         *     schema states them; the codes are drawn at random, so they have none.
          */
         ExperimentConfig: {
             /**
@@ -1059,16 +1062,238 @@ export interface components {
              */
             bonus_per_goal: number;
             /** Completion Code */
-            completion_code?: string;
-            /** Comprehension */
-            comprehension?: components["schemas"]["ComprehensionQuestion"][];
+            completion_code: string;
+            /**
+             * Comprehension
+             * @default []
+             */
+            comprehension: components["schemas"]["ComprehensionQuestion"][];
             /**
              * Comprehension Attempts
              * @default 2
              */
             comprehension_attempts: number;
-            /** Conditions */
-            conditions?: ("dp" | "ds" | "np")[];
+            /**
+             * Conditions
+             * @default [
+             *       "dp",
+             *       "ds",
+             *       "np"
+             *     ]
+             */
+            conditions: ("dp" | "ds" | "np")[];
+            /**
+             * Consent Minutes
+             * @default 10
+             */
+            consent_minutes: number;
+            /**
+             * Consent Text
+             * @default This is a research study about how people teach computers. You will play **CraftLite**, a
+             *     crafting game, by instructing a computer program with visual blocks.
+             *
+             *     ## What you will do
+             *
+             *     - Read short instructions and try the blocks (about 3 minutes).
+             *     - Build as many of {goals} goal items as you can in **{minutes}**.
+             *     - Answer a few short questions (about 2 minutes).
+             *
+             *     ## Payment
+             *
+             *     You are paid the amount shown on Prolific, plus a bonus of **{bonus}** for every goal item you
+             *     build (up to {max_bonus}).
+             *
+             *     ## Your data
+             *
+             *     We record what you do in this app (the blocks you use, what you run, what you open, and your
+             *     answers) with your Prolific ID, to pay you and for research. The data are analysed and
+             *     published without your Prolific ID. What the program learns from you may be shown to later
+             *     participants, without any link to you.
+             *
+             *     ## Taking part is voluntary
+             *
+             *     You can stop at any time by closing this window and returning the study on Prolific, without
+             *     giving a reason. If you have questions, contact the researchers through Prolific.
+             */
+            consent_text: string;
+            /**
+             * Contact
+             * @default
+             */
+            contact: string;
+            /**
+             * Data Retention
+             * @default
+             */
+            data_retention: string;
+            /** Declined Code */
+            declined_code: string;
+            /**
+             * Ethics Reference
+             * @default
+             */
+            ethics_reference: string;
+            /**
+             * Generations
+             * @default 12
+             */
+            generations: number;
+            /**
+             * Goals Per Generation
+             * @default 6
+             */
+            goals_per_generation: number;
+            /**
+             * Grace Minutes
+             * @default 5
+             */
+            grace_minutes: number;
+            /**
+             * Instructions Text
+             * @default
+             */
+            instructions_text: string;
+            /**
+             * Max Len
+             * @default 5
+             */
+            max_len: number;
+            /**
+             * Max Library Entries
+             * @default 400
+             */
+            max_library_entries: number;
+            /**
+             * Max Macro Actions
+             * @default 1000
+             */
+            max_macro_actions: number;
+            /**
+             * Max Macros Per Session
+             * @default 40
+             */
+            max_macros_per_session: number;
+            /**
+             * Max Minutes
+             * @default 60
+             */
+            max_minutes: number;
+            /**
+             * Name
+             * @default CraftLite study
+             */
+            name: string;
+            /** No Place Code */
+            no_place_code: string;
+            /**
+             * Prolific Description
+             * @default A short game in which you teach a computer program to craft items.
+             */
+            prolific_description: string;
+            /**
+             * Prolific Estimated Minutes
+             * @default 20
+             */
+            prolific_estimated_minutes: number;
+            /**
+             * Prolific Reward
+             * @default 2
+             */
+            prolific_reward: number;
+            /**
+             * Proposer
+             * @default distance
+             */
+            proposer: string;
+            /**
+             * Questionnaire Minutes
+             * @default 10
+             */
+            questionnaire_minutes: number;
+            /**
+             * Questions
+             * @default [
+             *       {
+             *         "id": "difficulty",
+             *         "kind": "likert",
+             *         "text": "How difficult was the task? (1 = very easy, 7 = very hard)"
+             *       },
+             *       {
+             *         "id": "strategy",
+             *         "kind": "text",
+             *         "text": "Briefly, how did you go about building the goal items?"
+             *       },
+             *       {
+             *         "id": "comments",
+             *         "kind": "text",
+             *         "text": "Anything else you would like to tell us?"
+             *       }
+             *     ]
+             */
+            questions: components["schemas"]["Question"][];
+            /**
+             * R
+             * @default 0.5
+             */
+            r: number;
+            /** Screened Out Code */
+            screened_out_code: string;
+            /**
+             * Session Minutes
+             * @default 10
+             */
+            session_minutes: number;
+            /**
+             * Solver Timeout
+             * @default 30
+             */
+            solver_timeout: number;
+            /** Timed Out Code */
+            timed_out_code: string;
+        };
+        /**
+         * ExperimentConfig
+         * @description Everything that defines an experiment; stored with it as JSON. Defaults are given as
+         *     `default=` where they can be (pydantic copies mutable ones per instance), so the OpenAPI
+         *     schema states them; the codes are drawn at random, so they have none.
+         */
+        ExperimentConfigInput: {
+            /**
+             * Auto Approve
+             * @default false
+             */
+            auto_approve: boolean;
+            /**
+             * Base Seed
+             * @default 0
+             */
+            base_seed: number;
+            /**
+             * Bonus Per Goal
+             * @default 0.4
+             */
+            bonus_per_goal: number;
+            /** Completion Code */
+            completion_code?: string;
+            /**
+             * Comprehension
+             * @default []
+             */
+            comprehension: components["schemas"]["ComprehensionQuestion"][];
+            /**
+             * Comprehension Attempts
+             * @default 2
+             */
+            comprehension_attempts: number;
+            /**
+             * Conditions
+             * @default [
+             *       "dp",
+             *       "ds",
+             *       "np"
+             *     ]
+             */
+            conditions: ("dp" | "ds" | "np")[];
             /**
              * Consent Minutes
              * @default 10
@@ -1197,8 +1422,27 @@ export interface components {
              * @default 10
              */
             questionnaire_minutes: number;
-            /** Questions */
-            questions?: components["schemas"]["Question"][];
+            /**
+             * Questions
+             * @default [
+             *       {
+             *         "id": "difficulty",
+             *         "kind": "likert",
+             *         "text": "How difficult was the task? (1 = very easy, 7 = very hard)"
+             *       },
+             *       {
+             *         "id": "strategy",
+             *         "kind": "text",
+             *         "text": "Briefly, how did you go about building the goal items?"
+             *       },
+             *       {
+             *         "id": "comments",
+             *         "kind": "text",
+             *         "text": "Anything else you would like to tell us?"
+             *       }
+             *     ]
+             */
+            questions: components["schemas"]["QuestionInput"][];
             /**
              * R
              * @default 0.5
@@ -1362,9 +1606,9 @@ export interface components {
             /** Applied */
             applied: boolean;
             /** Freed Session */
-            freed_session?: number | null;
+            freed_session: number | null;
             /** Reason */
-            reason?: string | null;
+            reason: string | null;
         };
         /** JobBody */
         JobBody: {
@@ -1399,7 +1643,7 @@ export interface components {
              * Error
              * @description Once final: why, for errors.
              */
-            error?: string | null;
+            error: string | null;
             /** Goal */
             goal: string;
             /** Hint */
@@ -1412,7 +1656,7 @@ export interface components {
              */
             queued_seconds: number | null;
             /** @description Once final. */
-            result?: components["schemas"]["PlanResultView"] | null;
+            result: components["schemas"]["PlanResultView"] | null;
             status: components["schemas"]["JobStatus"];
         };
         /** LaunchBody */
@@ -1440,13 +1684,13 @@ export interface components {
          */
         NotEntered: {
             /** Completion Code */
-            completion_code?: string | null;
+            completion_code: string | null;
             /** Message */
             message: string;
             /** Redirect Url */
-            redirect_url?: string | null;
+            redirect_url: string | null;
             /** Retry After */
-            retry_after?: number | null;
+            retry_after: number | null;
             /**
              * @description discriminator enum property added by openapi-typescript
              * @enum {string}
@@ -1611,7 +1855,7 @@ export interface components {
          */
         PlanNodeView: {
             /** Entry */
-            entry?: number | null;
+            entry: number | null;
             /** Goal */
             goal: string;
             /** Hint */
@@ -1623,8 +1867,11 @@ export interface components {
         PlanResultView: {
             /** Actions */
             actions: string[];
-            /** Stats */
-            stats?: {
+            /**
+             * Stats
+             * @default {}
+             */
+            stats: {
                 [key: string]: unknown;
             };
             /**
@@ -1736,6 +1983,19 @@ export interface components {
             /** Text */
             text: string;
         };
+        /** Question */
+        QuestionInput: {
+            /** Id */
+            id: string;
+            /**
+             * Kind
+             * @default text
+             * @enum {string}
+             */
+            kind: "likert" | "text";
+            /** Text */
+            text: string;
+        };
         /** Ready */
         Ready: {
             /**
@@ -1787,7 +2047,7 @@ export interface components {
              * Effort Error
              * @description Why effort rows are missing.
              */
-            effort_error?: string | null;
+            effort_error: string | null;
             /** N Sessions */
             n_sessions: number;
             /** Sessions */
@@ -1798,7 +2058,7 @@ export interface components {
              * Trends Error
              * @description Why trends are missing.
              */
-            trends_error?: string | null;
+            trends_error: string | null;
         };
         /** ResultSession */
         ResultSession: {
@@ -1868,9 +2128,12 @@ export interface components {
              * Completion Code
              * @description Once done or abandoned.
              */
-            completion_code?: string | null;
-            /** Comprehension */
-            comprehension?: components["schemas"]["ComprehensionItem"][];
+            completion_code: string | null;
+            /**
+             * Comprehension
+             * @default []
+             */
+            comprehension: components["schemas"]["ComprehensionItem"][];
             /**
              * Comprehension Attempts
              * @default 0
@@ -1908,21 +2171,21 @@ export interface components {
              */
             data_retention: string;
             /** Deadline At */
-            deadline_at?: string | null;
+            deadline_at: string | null;
             /**
              * Deadline Phase
              * @description The phase the deadline bounds, or `absolute`.
              */
-            deadline_phase?: string | null;
+            deadline_phase: string | null;
             /** Deadline Seconds */
-            deadline_seconds?: number | null;
+            deadline_seconds: number | null;
             /**
              * End Reason
              * @description Why an abandoned session ended.
              */
-            end_reason?: string | null;
+            end_reason: string | null;
             /** Ended Message */
-            ended_message?: string | null;
+            ended_message: string | null;
             /**
              * Ethics Reference
              * @default
@@ -1972,7 +2235,7 @@ export interface components {
              * Redirect Url
              * @description Prolific's completion URL.
              */
-            redirect_url?: string | null;
+            redirect_url: string | null;
             /** Score */
             score: number;
             /** Seconds Left */
@@ -2122,12 +2385,12 @@ export interface components {
              * N
              * @description Sessions the estimate rests on.
              */
-            n?: number | null;
+            n: number | null;
             /**
              * N Chains
              * @description Chains those sessions are in.
              */
-            n_chains?: number | null;
+            n_chains: number | null;
             /** P */
             p: number | null;
             /** Term */
@@ -2186,6 +2449,7 @@ export type EventView = components['schemas']['EventView'];
 export type ExcludeBody = components['schemas']['ExcludeBody'];
 export type Excluded = components['schemas']['Excluded'];
 export type ExperimentConfig = components['schemas']['ExperimentConfig'];
+export type ExperimentConfigInput = components['schemas']['ExperimentConfigInput'];
 export type ExperimentInfo = components['schemas']['ExperimentInfo'];
 export type ExperimentStatus = components['schemas']['ExperimentStatus'];
 export type ExperimentView = components['schemas']['ExperimentView'];
@@ -2223,6 +2487,7 @@ export type ProlificStatus = components['schemas']['ProlificStatus'];
 export type PublicInfo = components['schemas']['PublicInfo'];
 export type PublishBody = components['schemas']['PublishBody'];
 export type Question = components['schemas']['Question'];
+export type QuestionInput = components['schemas']['QuestionInput'];
 export type Ready = components['schemas']['Ready'];
 export type RepairPlan = components['schemas']['RepairPlan'];
 export type Results = components['schemas']['Results'];
@@ -2310,7 +2575,7 @@ export interface operations {
         };
         requestBody: {
             content: {
-                "application/json": components["schemas"]["ExperimentConfig"];
+                "application/json": components["schemas"]["ExperimentConfigInput"];
             };
         };
         responses: {
@@ -2490,7 +2755,7 @@ export interface operations {
         };
         requestBody: {
             content: {
-                "application/json": components["schemas"]["ExperimentConfig"];
+                "application/json": components["schemas"]["ExperimentConfigInput"];
             };
         };
         responses: {
@@ -4612,6 +4877,7 @@ type ReadonlyArray<T> = [
 export const conditionValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Condition"]> = ["dp", "ds", "np"];
 export const enteredSessionStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EnteredSession"]["status"]> = ["session"];
 export const experimentConfigConditionsValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExperimentConfig"]["conditions"]> = ["dp", "ds", "np"];
+export const experimentConfigInputConditionsValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExperimentConfigInput"]["conditions"]> = ["dp", "ds", "np"];
 export const experimentStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExperimentStatus"]> = ["draft", "live", "paused", "finished"];
 export const healthStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Health"]["status"]> = ["ok", "degraded"];
 export const jobStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["JobStatus"]> = ["queued", "running", "solved", "failed", "timeout", "cancelled", "error"];
@@ -4621,6 +4887,7 @@ export const phaseValues: ReadonlyArray<FlattenedDeepRequired<components>["schem
 export const phaseBodyPhaseValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["PhaseBody"]["phase"]> = ["consent", "instructions", "task", "questionnaire"];
 export const pilotBodyConditionAnyOf0Values: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["PilotBody"]["condition"]> = ["dp", "ds", "np"];
 export const questionKindValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Question"]["kind"]> = ["likert", "text"];
+export const questionInputKindValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["QuestionInput"]["kind"]> = ["likert", "text"];
 export const sessionStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["SessionStatus"]> = ["active", "completed", "abandoned"];
 export const slotStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["SlotStatus"]> = ["open", "leased", "completed"];
 export const statusBodyStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["StatusBody"]["status"]> = ["live", "paused", "finished"];

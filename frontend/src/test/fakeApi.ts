@@ -61,6 +61,13 @@ export function sessionView(over: Partial<SessionView> = {}): SessionView {
     solver_timeout: 30,
     workspace: null,
     workspace_rev: 0,
+    completion_code: null,
+    redirect_url: null,
+    end_reason: null,
+    ended_message: null,
+    deadline_at: null,
+    deadline_phase: null,
+    deadline_seconds: null,
     ...over,
   };
 }

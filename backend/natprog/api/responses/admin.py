@@ -5,13 +5,14 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any
 
-from pydantic import BaseModel, Field
+from pydantic import Field
 
+from natprog.api.responses.common import ResponseModel
 from natprog.study.config import ExperimentConfig
 from natprog.study.states import Condition, ExperimentStatus, Phase, SessionStatus, SlotStatus
 
 
-class ExperimentInfo(BaseModel):
+class ExperimentInfo(ResponseModel):
     id: str
     name: str
     status: ExperimentStatus
@@ -24,18 +25,18 @@ class ExperimentView(ExperimentInfo):
     admin_url: str
 
 
-class Launched(BaseModel):
+class Launched(ResponseModel):
     batches: list[int] = Field(description="Indices of the batches added.")
     status: ExperimentStatus
 
 
-class SlotCounts(BaseModel):
+class SlotCounts(ResponseModel):
     open: int
     leased: int
     completed: int
 
 
-class GridSlot(BaseModel):
+class GridSlot(ResponseModel):
     id: int
     generation: int
     status: SlotStatus
@@ -43,14 +44,14 @@ class GridSlot(BaseModel):
     abandoned: int = Field(description="How many sessions in this slot were abandoned.")
 
 
-class GridChain(BaseModel):
+class GridChain(ResponseModel):
     id: int
     batch: int
     condition: Condition
     slots: list[GridSlot]
 
 
-class ActiveParticipant(BaseModel):
+class ActiveParticipant(ResponseModel):
     session_id: int
     prolific_pid: str
     chain_id: int
@@ -62,7 +63,7 @@ class ActiveParticipant(BaseModel):
     last_seen_seconds: float
 
 
-class Grid(BaseModel):
+class Grid(ResponseModel):
     """Chains × generations with slot states, and who is active now."""
 
     experiment: ExperimentInfo
@@ -71,7 +72,7 @@ class Grid(BaseModel):
     active: list[ActiveParticipant]
 
 
-class ResultSession(BaseModel):
+class ResultSession(ResponseModel):
     session_id: int
     condition: Condition
     chain: str
@@ -81,7 +82,7 @@ class ResultSession(BaseModel):
     library_size: int
 
 
-class SummaryRow(BaseModel):
+class SummaryRow(ResponseModel):
     """Mean goals built with a bootstrap CI, by condition (and generation)."""
 
     condition: Condition
@@ -95,7 +96,7 @@ class GenerationRow(SummaryRow):
     generation: int
 
 
-class CoefRow(BaseModel):
+class CoefRow(ResponseModel):
     term: str
     model: str
     estimate: float | None
@@ -114,7 +115,7 @@ class EffortRow(CoefRow):
     effort: str
 
 
-class Results(BaseModel):
+class Results(ResponseModel):
     """The paper's analyses on the sessions completed so far."""
 
     n_sessions: int
@@ -127,14 +128,14 @@ class Results(BaseModel):
     effort_error: str | None = Field(default=None, description="Why effort rows are missing.")
 
 
-class SlotView(BaseModel):
+class SlotView(ResponseModel):
     id: int
     status: SlotStatus
     generation: int
     session_id: int | None
 
 
-class SessionBrief(BaseModel):
+class SessionBrief(ResponseModel):
     id: int
     status: SessionStatus
     phase: Phase
@@ -144,7 +145,7 @@ class SessionBrief(BaseModel):
     submissions: int
 
 
-class EventView(BaseModel):
+class EventView(ResponseModel):
     id: int
     kind: str
     payload: dict[str, Any]
@@ -152,6 +153,6 @@ class EventView(BaseModel):
     session_time: float | None = Field(description="Seconds since the task started.")
 
 
-class SessionEvents(BaseModel):
+class SessionEvents(ResponseModel):
     session: SessionBrief
     events: list[EventView]

@@ -7,14 +7,27 @@ from typing import Any
 
 from fastapi import Security
 from fastapi.security import APIKeyHeader, HTTPBearer
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
+
+RESPONSE_CONFIG = ConfigDict(json_schema_serialization_defaults_required=True)
+"""For every model the server sends: a field with a default is still always in the answer
+(pydantic serialises it), so the response schema lists it as required and the generated
+TypeScript type is not optional there. Request schemas are unaffected (FastAPI builds input
+and output schemas apart): a client may still leave a defaulted field out of a request."""
+
+
+class ResponseModel(BaseModel):
+    """The base of every response model (see RESPONSE_CONFIG)."""
+
+    model_config = RESPONSE_CONFIG
 
 
 class ErrorBody(BaseModel):
     """Every error answer (4xx and 503): one readable sentence, and for the cases a client
     must react to (not just show) a machine-readable `code`, e.g. `time_up`, `job_running`,
     `workspace_conflict`, `expired`. Request validation (422) also carries pydantic's
-    `errors` list."""
+    `errors` list. A plain BaseModel, not a ResponseModel: the error handlers (api/errors.py)
+    leave out `code` and `errors` where they do not apply, so the schema keeps them optional."""
 
     detail: str = Field(description="What was wrong, in one or more sentences.")
     code: str | None = Field(default=None, description="Names the case, for clients to branch on.")
@@ -23,7 +36,7 @@ class ErrorBody(BaseModel):
     )
 
 
-class Ok(BaseModel):
+class Ok(ResponseModel):
     ok: bool = True
 
 

@@ -5,10 +5,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, Field
+from pydantic import Field
+
+from natprog.api.responses.common import ResponseModel
 
 
-class SessionEnded(BaseModel):
+class SessionEnded(ResponseModel):
     """A session that has just ended early, with the code the participant takes to Prolific."""
 
     status: str
@@ -18,7 +20,7 @@ class SessionEnded(BaseModel):
     redirect_url: str | None
 
 
-class ComprehensionResult(BaseModel):
+class ComprehensionResult(ResponseModel):
     passed: bool
     wrong: list[str] = Field(description="Ids of the questions answered wrongly.")
     attempts_left: int
@@ -27,7 +29,7 @@ class ComprehensionResult(BaseModel):
     redirect_url: str | None = None
 
 
-class PilotLink(BaseModel):
+class PilotLink(ResponseModel):
     """A preview of the participant flow for the experimenter: takes no slot."""
 
     session_id: int
@@ -38,7 +40,7 @@ class PilotLink(BaseModel):
     chain_id: int
 
 
-class RepairPlan(BaseModel):
+class RepairPlan(ResponseModel):
     """What rejecting a completed slot's session would do, before doing it."""
 
     slot_id: int
@@ -49,14 +51,14 @@ class RepairPlan(BaseModel):
     explanation: str
 
 
-class ConfigUpdated(BaseModel):
+class ConfigUpdated(ResponseModel):
     id: str
     name: str
     status: str
     config: dict[str, Any]
 
 
-class ParticipantLink(BaseModel):
+class ParticipantLink(ResponseModel):
     """The study link and where its base comes from, with a warning when it is local only."""
 
     participant_url: str

@@ -4,15 +4,17 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, Field
+from pydantic import Field
+
+from natprog.api.responses.common import ResponseModel
 
 
-class JobCounts(BaseModel):
+class JobCounts(ResponseModel):
     queued: int | None
     running: int | None
 
 
-class Health(BaseModel):
+class Health(ResponseModel):
     status: Literal["ok", "degraded"]
     database: str = Field(description="`ok`, or `error: <exception type>`.")
     dialect: str

@@ -5,14 +5,15 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import Field
 
+from natprog.api.responses.common import ResponseModel
 from natprog.study.config import Question
 from natprog.study.states import Condition, EntryKind, ExperimentStatus, JobStatus, Phase
 from natprog.study.states import SessionStatus as SessionState
 
 
-class PublicInfo(BaseModel):
+class PublicInfo(ResponseModel):
     """What the entry page may show before a participant has a session."""
 
     id: str
@@ -23,7 +24,7 @@ class PublicInfo(BaseModel):
     goals_per_generation: int
 
 
-class EnteredSession(BaseModel):
+class EnteredSession(ResponseModel):
     """A session to work in (new, or resumed with the same Prolific PID)."""
 
     status: Literal[EntryKind.SESSION]
@@ -33,7 +34,7 @@ class EnteredSession(BaseModel):
     resumed: bool
 
 
-class NotEntered(BaseModel):
+class NotEntered(ResponseModel):
     """No session now: `wait` (retry after `retry_after` s), or no place / expired, with the
     completion code to return to Prolific with."""
 
@@ -47,12 +48,12 @@ class NotEntered(BaseModel):
 EnterResponse = Annotated[EnteredSession | NotEntered, Field(discriminator="status")]
 
 
-class GoalView(BaseModel):
+class GoalView(ResponseModel):
     item: str
     built: bool
 
 
-class LibraryItemBase(BaseModel):
+class LibraryItemBase(ResponseModel):
     id: int = Field(description="Database id of the entry.")
     position: int = Field(description="Position in the chain's library (DS calls use it).")
     generation: int
@@ -66,7 +67,7 @@ class DPMacroView(LibraryItemBase):
     steps: list[str]
 
 
-class CallStep(BaseModel):
+class CallStep(ResponseModel):
     call: int = Field(description="Position of an earlier DS program.")
 
 
@@ -78,7 +79,7 @@ class DSProgramView(LibraryItemBase):
     steps: list[str | CallStep]
 
 
-class SubProblemStep(BaseModel):
+class SubProblemStep(ResponseModel):
     goal: str
     hint: str
 
@@ -94,13 +95,13 @@ class NPDecompositionView(LibraryItemBase):
 LibraryItem = DPMacroView | DSProgramView | NPDecompositionView
 
 
-class ActiveJobRef(BaseModel):
+class ActiveJobRef(ResponseModel):
     id: str
     status: JobStatus
     goal: str
 
 
-class ComprehensionItem(BaseModel):
+class ComprehensionItem(ResponseModel):
     """A comprehension-check question as the participant sees it (without its answer)."""
 
     id: str
@@ -108,7 +109,7 @@ class ComprehensionItem(BaseModel):
     options: list[str]
 
 
-class SessionView(BaseModel):
+class SessionView(ResponseModel):
     """Everything the participant app shows, from the server's point of view."""
 
     session_id: int
@@ -147,7 +148,7 @@ class SessionView(BaseModel):
     contact: str = ""
     data_retention: str = ""
     instructions_text: str = ""
-    comprehension: list[ComprehensionItem] = Field(default_factory=list)
+    comprehension: list[ComprehensionItem] = Field(default=[])
     comprehension_attempts: int = 0
     # Where the session stands (`sessions.phase_view`).
     end_reason: str | None = Field(default=None, description="Why an abandoned session ended.")
@@ -163,7 +164,7 @@ class SessionView(BaseModel):
     time_up: bool = Field(default=False, description="The task ended because its time ran out.")
 
 
-class DPFailure(BaseModel):
+class DPFailure(ResponseModel):
     step: int
     step_text: str
     action: int
@@ -172,7 +173,7 @@ class DPFailure(BaseModel):
     message: str
 
 
-class DPRunResponse(BaseModel):
+class DPRunResponse(ResponseModel):
     ok: bool
     actions: list[str]
     failure: DPFailure | None
@@ -180,18 +181,18 @@ class DPRunResponse(BaseModel):
     session: SessionView
 
 
-class TaughtMacro(BaseModel):
+class TaughtMacro(ResponseModel):
     name: str
     steps: list[str]
     id: int
 
 
-class DPTeachResponse(BaseModel):
+class DPTeachResponse(ResponseModel):
     macro: TaughtMacro
     session: SessionView
 
 
-class PlanNodeView(BaseModel):
+class PlanNodeView(ResponseModel):
     """A node of a plan tree: a goal, its hint, and the steps (actions or nodes) that made it."""
 
     goal: str
@@ -200,14 +201,14 @@ class PlanNodeView(BaseModel):
     entry: int | None = None
 
 
-class PlanResultView(BaseModel):
+class PlanResultView(ResponseModel):
     status: str = Field(description="The search's verdict: solved, failed, timeout, cancelled.")
     actions: list[str]
     tree: PlanNodeView | None
-    stats: dict[str, Any] = Field(default_factory=dict)
+    stats: dict[str, Any] = Field(default={})
 
 
-class JobView(BaseModel):
+class JobView(ResponseModel):
     id: str
     status: JobStatus
     goal: str
@@ -219,16 +220,16 @@ class JobView(BaseModel):
     error: str | None = Field(default=None, description="Once final: why, for errors.")
 
 
-class SuggestedGoal(BaseModel):
+class SuggestedGoal(ResponseModel):
     goal: str
     hint: str
 
 
-class WorkspaceSaved(BaseModel):
+class WorkspaceSaved(ResponseModel):
     workspace_rev: int
 
 
-class Heartbeat(BaseModel):
+class Heartbeat(ResponseModel):
     ok: bool
     seconds_left: float | None
     phase: Phase

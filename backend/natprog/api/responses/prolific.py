@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, Field
+from pydantic import Field
+
+from natprog.api.responses.common import ResponseModel
 
 
-class ProlificStatus(BaseModel):
+class ProlificStatus(ResponseModel):
     enabled: bool = Field(description="Whether NATPROG_PROLIFIC_TOKEN is set.")
     currency: str = Field(description="GBP or USD: what rewards and bonuses are paid in.")
     study_id: str | None = Field(description="The Prolific study, once published (or drafted).")
@@ -18,25 +20,25 @@ class ProlificStatus(BaseModel):
     excluded: int = Field(description="Sessions held back from approval.")
 
 
-class SyncResult(BaseModel):
+class SyncResult(ResponseModel):
     changed: int = Field(description="Submissions whose status changed.")
     freed_sessions: list[int] = Field(description="Sessions whose slot was freed.")
     approved: int = Field(description="Submissions approved now.")
     places: int | None = Field(description="total_available_places now.")
 
 
-class Approved(BaseModel):
+class Approved(ResponseModel):
     approved: int
 
 
-class PayLine(BaseModel):
+class PayLine(ResponseModel):
     session_id: int
     prolific_pid: str
     amount: float = Field(description="In the currency.")
     status: str = Field(description="due, intended, created, paying or paid.")
 
 
-class PayReport(BaseModel):
+class PayReport(ResponseModel):
     currency: str
     lines: list[PayLine]
     amount: float = Field(description="Bonuses this run pays.")
@@ -47,12 +49,12 @@ class PayReport(BaseModel):
     paid: bool
 
 
-class Excluded(BaseModel):
+class Excluded(ResponseModel):
     session_id: int
     excluded: bool
 
 
-class HookResult(BaseModel):
+class HookResult(ResponseModel):
     applied: bool
     reason: str | None = None
     freed_session: int | None = None

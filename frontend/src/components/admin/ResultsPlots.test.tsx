@@ -88,7 +88,7 @@ describe('ResultsPlots', () => {
 
 describe('ResultsTables', () => {
   it('lists summaries, trends and effort, with missing CIs as dashes', () => {
-    render(<ResultsTables results={{ ...RESULTS, effort: RESULTS.effort, trends_error: undefined }} />);
+    render(<ResultsTables results={{ ...RESULTS, effort: RESULTS.effort, trends_error: null }} />);
     const trends = screen.getByTestId('trends-table');
     expect(within(trends).getByText('slope - slope[ds]')).toBeInTheDocument();
     expect(within(trends).getAllByText('< .001')).toHaveLength(3);

@@ -18,6 +18,9 @@ export const CONFIG: ExperimentConfig = {
   grace_minutes: 5,
   completion_code: 'DONE1234',
   no_place_code: 'NOPE5678',
+  declined_code: 'DECL1234',
+  timed_out_code: 'LATE1234',
+  screened_out_code: 'SCRN1234',
   questions: [{ id: 'difficulty', text: 'How difficult?', kind: 'likert' as const }],
 };
 
@@ -73,6 +76,8 @@ export const GRID: Grid = {
 
 export const RESULTS: Results = {
   n_sessions: 6,
+  trends_error: null,
+  effort_error: null,
   sessions: [
     { session_id: 1, condition: 'ds', chain: '1', generation: 1, items_built: 1, submissions: 4, library_size: 0 },
     { session_id: 2, condition: 'np', chain: '2', generation: 1, items_built: 2, submissions: 3, library_size: 0 },
@@ -94,9 +99,9 @@ export const RESULTS: Results = {
     { condition: 'np', generation: 3, n: 1, mean: 6, ci_low: 6, ci_high: 6 },
   ],
   trends: [
-    { condition: 'ds', term: 'slope', model: 'ols', estimate: 1, ci_low: 1, ci_high: 1, p: 0 },
-    { condition: 'np', term: 'slope', model: 'ols', estimate: 2, ci_low: 2, ci_high: 2, p: 0 },
-    { condition: 'np', term: 'slope - slope[ds]', model: 'ols', estimate: 1, ci_low: 0.2, ci_high: 1.8, p: 0.0004 },
+    { condition: 'ds', term: 'slope', model: 'ols', estimate: 1, ci_low: 1, ci_high: 1, p: 0, n: null, n_chains: null },
+    { condition: 'np', term: 'slope', model: 'ols', estimate: 2, ci_low: 2, ci_high: 2, p: 0, n: null, n_chains: null },
+    { condition: 'np', term: 'slope - slope[ds]', model: 'ols', estimate: 1, ci_low: 0.2, ci_high: 1.8, p: 0.0004, n: null, n_chains: null },
   ],
-  effort: [{ effort: 'log_submissions', term: 'log_submissions', model: 'mixedlm', estimate: 1.5, ci_low: null, ci_high: null, p: null }],
+  effort: [{ effort: 'log_submissions', term: 'log_submissions', model: 'mixedlm', estimate: 1.5, ci_low: null, ci_high: null, p: null, n: null, n_chains: null }],
 };

@@ -81,7 +81,7 @@ export function ExperimentsPage() {
                   <td>
                     <StatusBadge status={e.status} />
                   </td>
-                  <td>{(e.config?.conditions ?? []).map((c) => c.toUpperCase()).join(', ')}</td>
+                  <td>{e.config.conditions.map((c) => c.toUpperCase()).join(', ')}</td>
                   <td className="nowrap">{formatDate(e.created_at)}</td>
                   <td className="url-cell">
                     <CopyableUrl url={e.participant_url} />

@@ -18,13 +18,13 @@ interface Props {
 
 export function ComprehensionCheck({ token, session, onPassed, onScreenedOut, onReview, problem }: Props) {
   const flow = useMemo(() => flowApi(token), [token]);
-  const questions = session.comprehension ?? [];
+  const questions = session.comprehension;
   const [answers, setAnswers] = useState<Record<string, number>>({});
   const [result, setResult] = useState<Result | null>(null);
   const [busy, setBusy] = useState(false);
   const [error, setError] = useState<string | null>(null);
   const complete = questions.every((q) => answers[q.id] !== undefined);
-  const left = result ? result.attempts_left : (session.comprehension_attempts_left ?? 1);
+  const left = result ? result.attempts_left : session.comprehension_attempts_left;
 
   const submit = async () => {
     setBusy(true);

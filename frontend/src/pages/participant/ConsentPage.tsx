@@ -53,15 +53,15 @@ export function ConsentPage() {
   };
 
   const details: [string, string, string][] = [
-    ['Ethics approval', session.ethics_reference ?? '', 'consent-ethics'],
-    ['Contact', session.contact ?? '', 'consent-contact'],
-    ['How long we keep your data', session.data_retention ?? '', 'consent-retention'],
+    ['Ethics approval', session.ethics_reference, 'consent-ethics'],
+    ['Contact', session.contact, 'consent-contact'],
+    ['How long we keep your data', session.data_retention, 'consent-retention'],
   ];
   return (
     <main className="page page-narrow" data-testid="consent-page">
       <article className="card prose">
         <h1>Consent to take part</h1>
-        <Markdown source={session.consent_text ?? ''} testId="consent-text" />
+        <Markdown source={session.consent_text} testId="consent-text" />
         {details.some(([, text]) => text.trim()) && (
           <dl className="consent-details">
             {details

@@ -366,7 +366,7 @@ export function SearchPractice({
           </p>
           {result.ok && result.goal === PRACTICE_ITEM && (
             <PlanView
-              tree={{ goal: PRACTICE_ITEM, hint: result.hint ?? '', steps: [`input ${recipe[0]}`, `input ${recipe[1]}`, 'craft'] }}
+              tree={{ goal: PRACTICE_ITEM, hint: result.hint ?? '', entry: null, steps: [`input ${recipe[0]}`, `input ${recipe[1]}`, 'craft'] }}
               actions={[]}
             />
           )}

@@ -51,11 +51,11 @@ export function ControlsRow({ experiment, summary, hasBatches, onChanged }: Prop
               ))}
             <div>
               <dt>questions</dt>
-              <dd>{(config.questions ?? []).map((q) => q.id).join(', ')}</dd>
+              <dd>{config.questions.map((q) => q.id).join(', ')}</dd>
             </div>
             <div>
               <dt>comprehension</dt>
-              <dd>{(config.comprehension ?? []).map((q) => q.id).join(', ') || 'none'}</dd>
+              <dd>{config.comprehension.map((q) => q.id).join(', ') || 'none'}</dd>
             </div>
           </dl>
         </details>

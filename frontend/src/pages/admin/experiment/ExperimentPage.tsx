@@ -84,7 +84,7 @@ export function ExperimentPage() {
           </h1>
           <p className="muted small">
             <code data-testid="experiment-id">{experiment.id}</code> · created {formatDate(experiment.created_at)} ·{' '}
-            {(config.conditions ?? []).map((c) => c.toUpperCase()).join(', ')} · {config.generations} generations · r = {config.r}
+            {config.conditions.map((c) => c.toUpperCase()).join(', ')} · {config.generations} generations · r = {config.r}
           </p>
         </div>
       </div>

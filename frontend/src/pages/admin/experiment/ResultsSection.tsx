@@ -38,7 +38,7 @@ export function ResultsSection({ results, error, loading, onRefresh, config }: P
       )}
       {results && results.n_sessions > 0 && (
         <>
-          <ResultsPlots results={results} conditions={config.conditions ?? []} generations={config.generations} maxItems={config.goals_per_generation} />
+          <ResultsPlots results={results} conditions={config.conditions} generations={config.generations} maxItems={config.goals_per_generation} />
           <ResultsTables results={results} />
         </>
       )}

@@ -71,13 +71,13 @@ describe('study setup in the console', { timeout: 20_000 }, () => {
     renderPage();
     const line = await screen.findByTestId('batch-line');
     const user = userEvent.setup();
-    const first = (SUMMARY.config.conditions ?? [])[0];
+    const first = SUMMARY.config.conditions[0];
     await user.click(within(line).getByTestId(`batch-condition-${first}`));
     await user.click(within(line).getByTestId('batch-add'));
     expect(await screen.findByTestId('batch-message')).toHaveTextContent('the experiment is draft');
     const body = s.calls.find((c) => c.key.endsWith('/launch'))?.body as { conditions: string[]; live: boolean };
     expect(body.live).toBe(false);
-    expect(body.conditions).toEqual((SUMMARY.config.conditions ?? []).filter((c) => c !== first));
+    expect(body.conditions).toEqual(SUMMARY.config.conditions.filter((c) => c !== first));
   });
 
   it('edits a draft’s consent text and comprehension check, and shows the server’s refusal', async () => {

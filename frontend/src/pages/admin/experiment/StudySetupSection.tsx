@@ -66,7 +66,7 @@ function LinkLine({ flow, experimentId, guard }: { flow: Flow; experimentId: str
 }
 
 function PilotLine({ flow, experiment, hasBatches, guard }: { flow: Flow; experiment: ExperimentInfo; hasBatches: boolean; guard: Guard }) {
-  const conditions = (experiment.config.conditions ?? []) as Condition[];
+  const conditions = experiment.config.conditions;
   const [condition, setCondition] = useState<Condition | ''>('');
   const [made, setMade] = useState<Schemas['PilotLink'] | null>(null);
   const [error, setError] = useState<string | null>(null);
@@ -117,7 +117,7 @@ function PilotLine({ flow, experiment, hasBatches, guard }: { flow: Flow; experi
 }
 
 function BatchLine({ flow, experiment, guard, onChanged }: { flow: Flow; experiment: ExperimentInfo; guard: Guard; onChanged: () => void }) {
-  const all = (experiment.config.conditions ?? []) as Condition[];
+  const all = experiment.config.conditions;
   const [chosen, setChosen] = useState<Condition[]>(all);
   const [n, setN] = useState('1');
   const [keepDraft, setKeepDraft] = useState(true);
@@ -190,7 +190,7 @@ const CODES: (keyof Config)[] = ['completion_code', 'no_place_code', 'declined_c
 function ConfigEditor({ flow, experiment, guard, onChanged }: { flow: Flow; experiment: ExperimentInfo; guard: Guard; onChanged: () => void }) {
   const stored = experiment.config as Config;
   const [draft, setDraft] = useState<Config>(stored);
-  const [comprehension, setComprehension] = useState(() => JSON.stringify(stored.comprehension ?? [], null, 2));
+  const [comprehension, setComprehension] = useState(() => JSON.stringify(stored.comprehension, null, 2));
   const [message, setMessage] = useState<{ tone: 'ok' | 'error'; text: string } | null>(null);
   const [busy, setBusy] = useState(false);
   const set = (key: keyof Config, value: unknown) => setDraft((d) => ({ ...d, [key]: value }));

@@ -11,6 +11,8 @@ const view = (over: Partial<JobView> = {}): JobView => ({
   elapsed: 3.2,
   cancel_requested: false,
   queued_seconds: null,
+  error: null,
+  result: null,
   ...over,
 });
 

@@ -14,6 +14,8 @@ const job = (over: Partial<JobView> = {}): JobView => ({
   elapsed: 0,
   cancel_requested: false,
   queued_seconds: null,
+  error: null,
+  result: null,
   ...over,
 });
 
@@ -29,7 +31,7 @@ describe('following a search job', () => {
   afterEach(() => vi.useRealTimers());
 
   it('polls every ~250 ms until the job is final, then reports it once', async () => {
-    const views = [job({ status: 'running', elapsed: 0.3 }), job({ status: 'running', elapsed: 0.6 }), job({ status: 'solved', elapsed: 0.8, result: { status: 'solved', actions: ['input wood'], tree: null } })];
+    const views = [job({ status: 'running', elapsed: 0.3 }), job({ status: 'running', elapsed: 0.6 }), job({ status: 'solved', elapsed: 0.8, result: { status: 'solved', actions: ['input wood'], tree: null, stats: {} } })];
     const getJob = vi.fn(async () => views.shift()!);
     const onFinal = vi.fn();
     const { result } = renderHook(() => useSearchJob({ api: { getJob, cancelJob: vi.fn() }, onFinal, onError: vi.fn() }), { wrapper });
