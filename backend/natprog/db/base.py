@@ -30,10 +30,14 @@ def is_sqlite(url: str) -> bool:
     return url.startswith("sqlite")
 
 
-def make_engine(url: str, *, read_only: bool = False) -> Engine:
+def make_engine(
+    url: str, *, read_only: bool = False, pool_size: int = 10, max_overflow: int = 20
+) -> Engine:
     """An engine for `url`. On SQLite, `read_only` engines begin deferred transactions: they
     read a consistent WAL snapshot without taking the write lock, so polls and exports never
-    hold up a participant's write (on Postgres the flag changes nothing)."""
+    hold up a participant's write (on Postgres the flag changes nothing). On Postgres the
+    engine holds at most `pool_size + max_overflow` connections: every process's share of
+    the server's max_connections."""
     if is_sqlite(url):
         path = url.split("///", 1)[-1]
         if path and path != ":memory:":
@@ -61,7 +65,7 @@ def make_engine(url: str, *, read_only: bool = False) -> Engine:
             conn.exec_driver_sql("BEGIN" if read_only else "BEGIN IMMEDIATE")
 
         return engine
-    return create_engine(url, pool_size=10, max_overflow=20, pool_pre_ping=True)
+    return create_engine(url, pool_size=pool_size, max_overflow=max_overflow, pool_pre_ping=True)
 
 
 def session_factory(engine: Engine) -> sessionmaker:

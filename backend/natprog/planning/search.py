@@ -310,8 +310,10 @@ _retired: list[Search] = []
 def release() -> None:
     """Free the last finished search's memory now; the next solve() does it anyway.
 
-    Worker processes call this once a result is sent, while they would be idle."""
+    Worker processes call this once a result is sent, while they would be idle. It also
+    hands the objects solve() froze back to the cyclic collector (see solve)."""
     _retired.clear()
+    gc.unfreeze()
 
 
 def solve(
@@ -370,6 +372,11 @@ def solve(
         tree, status = None, stop.status
     finally:
         if collecting:
+            # Re-enabling the collector as it was would make the next allocation collect the
+            # youngest generation, which now holds every object the search made: 55–170 ms
+            # after 1–3 s of search, spent between the cancel (or deadline) and its report.
+            # Frozen, they are left to reference counting in release(), after the report.
+            gc.freeze()
             gc.enable()
         _retired.append(search)
     return PlanResult(

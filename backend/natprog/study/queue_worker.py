@@ -76,7 +76,8 @@ def _heartbeat(factory: Any, job_id: str, owner: str, flag: _Cancel, stop: threa
 def run_search(request: PlanRequest) -> str:
     """The RQ job: claim, search, record. Returns the job's final status (or why not run)."""
     settings = get_settings()
-    engine = make_engine(settings.database_url)
+    # Two connections at most: the search's claim and outcome, and its heartbeat thread.
+    engine = make_engine(settings.database_url, pool_size=2, max_overflow=0)
     factory = session_factory(engine)
     owner = process_name(f"rq:{os.environ.get('RQ_WORKER_ID', 'worker')[:12]}")
     try:
@@ -98,20 +99,23 @@ def run_search(request: PlanRequest) -> str:
         beat.start()
         try:
             outcome = execute(request, flag)  # type: ignore[arg-type]
+            outcome = JobOutcome(
+                outcome.job_id,
+                outcome.status,
+                outcome.result,
+                outcome.error,
+                os.getpid(),
+                outcome.seconds,
+            )
+            stop.set()
+            with factory() as db:
+                search_jobs.apply_outcome(db, outcome)
         finally:
+            # Only once the outcome is recorded: stopping the listener waits for its thread's
+            # read of Redis to time out (20 ms), which would delay a cancel's report.
             stop.set()
             if listener is not None:
                 listener.stop()
-        outcome = JobOutcome(
-            outcome.job_id,
-            outcome.status,
-            outcome.result,
-            outcome.error,
-            os.getpid(),
-            outcome.seconds,
-        )
-        with factory() as db:
-            search_jobs.apply_outcome(db, outcome)
         release()
         if redis is not None:
             redis.close()
