@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi.middleware.gzip import GZipMiddleware
@@ -15,6 +16,7 @@ from natprog.api.db_health import DatabaseState
 from natprog.api.headers import SecurityHeaders
 from natprog.api.logs import scrub_access_log
 from natprog.api.ratelimit import Limits
+from natprog.api.responses.common import declare_body_refusals
 from natprog.api.routes import admin, flow, health, participant, prolific
 from natprog.api.services import Services
 from natprog.api.strict_json import BodyGuard, SafeJSONResponse
@@ -65,6 +67,14 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     app.include_router(prolific.hooks)
     app.include_router(metrics.router)
     _mount_frontend(app, settings.resolved_frontend_dir())
+
+    def openapi() -> dict[str, Any]:
+        """FastAPI's schema plus what middleware answers (BodyGuard's 413/415)."""
+        if app.openapi_schema is None:
+            declare_body_refusals(FastAPI.openapi(app))
+        return app.openapi_schema or {}
+
+    app.openapi = openapi  # type: ignore[method-assign]  # FastAPI's documented way
     return app
 
 

@@ -22,12 +22,15 @@ from typing import Any
 from starlette.responses import JSONResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from natprog.api.responses.common import BODY_METHODS
+
 MAX_BODY_BYTES = 512_000  # the largest legitimate body is a workspace of at most 200 kB
 MAX_DEPTH = 64  # Blockly workspaces nest one level per block in a stack: ~25 in practice
 INT_LIMIT = 2**63 - 1  # what both databases store; JavaScript itself is exact to 2**53 only
 _BAD_CHARS = re.compile("[\x00\ud800-\udfff]")
 _SURROGATE = re.compile("[\ud800-\udfff]")
-_BODY_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+# The OpenAPI schema declares the guard's 413/415 on the same methods (responses.common).
+_BODY_METHODS = frozenset(m.upper() for m in BODY_METHODS)
 
 
 class HostileJSON(ValueError):

@@ -11,6 +11,7 @@ import pytest
 from fastapi.routing import APIRoute
 
 from natprog.api.main import create_app
+from natprog.api.ratelimit import Limits
 from natprog.api.responses.common import ErrorBody
 from tests.api.conftest import ADMIN, make_settings
 
@@ -232,3 +233,64 @@ def test_a_view_sends_every_field_its_schema_requires(client, schema) -> None:
     assert set(view) == set(components["ExperimentView"]["required"])
     assert set(view["config"]) == set(components["ExperimentConfig-Output"]["required"])
     assert view["config"]["conditions"] == ["dp", "ds", "np"]
+
+
+def test_body_refusals_and_rate_limits_are_declared(schema) -> None:
+    """BodyGuard's 413/415 on every operation that may carry a body (and on no other); 429
+    wherever the app rate-limits: every admin operation (wrong tokens) and UI events."""
+    for path, method, op in _operations(schema):
+        codes = set(op["responses"])
+        body_method = method in ("post", "put", "patch", "delete")
+        assert ({"413", "415"} <= codes) == body_method, (method, path)
+        assert ({"413", "415"} & codes == set()) == (not body_method), (method, path)
+        if path.startswith("/api/admin/") or path == "/api/session/events":
+            assert "429" in codes, (method, path)
+        for code in ("413", "415", "429"):
+            if code in codes:
+                ref = op["responses"][code]["content"]["application/json"]["schema"]["$ref"]
+                assert ref == ERROR_REF, (method, path, code)
+
+
+def test_the_body_refusals_the_app_gives_are_the_declared_ones(client, schema) -> None:
+    too_big = b'{"x": "' + b"a" * 600_000 + b'"}'
+    for path, method, op in _operations(schema):
+        if method not in ("post", "put", "patch", "delete"):
+            continue
+        url = _concrete(path)
+        for content, content_type, status in (
+            (too_big, "application/json", 413),
+            (b"hello", "text/plain", 415),
+        ):
+            r = client.request(
+                method.upper(), url, content=content, headers={"Content-Type": content_type}
+            )
+            assert r.status_code == status, (method, path, r.status_code, r.text[:200])
+            assert str(status) in op["responses"], (method, path, status)
+            assert set(r.json()) == {"detail"}
+            ErrorBody.model_validate(r.json())
+
+
+def test_a_rate_limited_admin_gets_the_declared_429(client, database_url, schema) -> None:
+    """After the allowance of wrong admin tokens, every admin operation answers 429 (even with
+    the right token), as declared, with the shared body and Retry-After."""
+    saved = client.app.state.limits
+    client.app.state.limits = Limits(make_settings(database_url, NATPROG_ADMIN_FAILURES=2))
+    try:
+        c = client
+        wrong = {"Authorization": "Bearer wrong"}
+        assert [c.get("/api/admin/experiments", headers=wrong).status_code for _ in range(3)] == [
+            401,
+            401,
+            429,
+        ]
+        for path, method, op in _operations(schema):
+            if not path.startswith("/api/admin/"):
+                continue
+            body = {} if "requestBody" in op else None
+            r = c.request(method.upper(), _concrete(path), json=body, headers=ADMIN)
+            assert r.status_code == 429, (method, path, r.status_code)
+            assert "429" in op["responses"], (method, path)
+            assert ErrorBody.model_validate(r.json()).code == "rate_limited"
+            assert int(r.headers["Retry-After"]) >= 1
+    finally:
+        client.app.state.limits = saved

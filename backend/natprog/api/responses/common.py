@@ -47,6 +47,7 @@ ERROR_MEANINGS: dict[int, str] = {
     404: "No such experiment, session, job or slot.",
     409: "Valid, but not now: wrong phase, time up, a search already running, a stale save.",
     413: "The request body is too large.",
+    415: "The request body is not JSON (Content-Type: application/json).",
     422: "The request is malformed or a value is out of range.",
     429: "Too many requests: wait and retry.",
     502: "Prolific's API failed or refused the request (the message says why).",
@@ -57,6 +58,34 @@ ERROR_MEANINGS: dict[int, str] = {
 def errors(*codes: int) -> dict[int | str, dict[str, Any]]:
     """The `responses=` of a route that may answer with these error statuses."""
     return {code: {"model": ErrorBody, "description": ERROR_MEANINGS[code]} for code in codes}
+
+
+# What BodyGuard (api/strict_json.py) answers to any request that carries a body, before a
+# route sees it: the statuses `declare_body_refusals` adds to those operations.
+BODY_REFUSALS = (413, 415)
+BODY_METHODS = frozenset({"post", "put", "patch", "delete"})
+
+
+def declare_body_refusals(schema: dict[str, Any]) -> dict[str, Any]:
+    """Add BodyGuard's 413 and 415 to every operation whose method may carry a body (the
+    guard is middleware, so no route declares them). Changes and returns `schema`."""
+    for item in schema.get("paths", {}).values():
+        for method, op in item.items():
+            if method not in BODY_METHODS:
+                continue
+            for code in BODY_REFUSALS:
+                op["responses"].setdefault(
+                    str(code),
+                    {
+                        "description": ERROR_MEANINGS[code],
+                        "content": {
+                            "application/json": {
+                                "schema": {"$ref": "#/components/schemas/ErrorBody"}
+                            }
+                        },
+                    },
+                )
+    return schema
 
 
 def file_response(media_type: str, description: str) -> dict[int | str, dict[str, Any]]:

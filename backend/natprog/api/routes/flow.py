@@ -28,7 +28,10 @@ from natprog.study.public_url import public_base
 
 participant = APIRouter(tags=["participant"])
 admin = APIRouter(
-    prefix="/api/admin", tags=["admin"], dependencies=[Depends(require_admin), *ADMIN_AUTH]
+    prefix="/api/admin",
+    tags=["admin"],
+    dependencies=[Depends(require_admin), *ADMIN_AUTH],
+    responses=errors(429),  # wrong admin tokens are rate limited (natprog.api.ratelimit)
 )
 
 

@@ -24,7 +24,8 @@ admin = APIRouter(
     prefix="/api/admin",
     tags=["prolific"],
     dependencies=[Depends(require_admin), *ADMIN_AUTH],
-    responses=errors(401, 404, 409, 422, 502),
+    # 429: wrong admin tokens are rate limited (natprog.api.ratelimit).
+    responses=errors(401, 404, 409, 422, 429, 502),
 )
 hooks = APIRouter(tags=["prolific"])
 
