@@ -7,7 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from natprog.study.sessions import MAX_PROGRAM_STEPS
-from natprog.study.states import ExperimentStatus, Phase
+from natprog.study.states import Condition, ExperimentStatus, Phase
 from natprog.systems.steps import MAX_HINT_CHARS
 
 
@@ -61,7 +61,7 @@ class WorkspaceBody(Body):
 class LaunchBody(Body):
     batches: int = Field(ge=1, le=100)
     # A condition set of these batches' own (a subset of the experiment's); all by default.
-    conditions: list[Literal["dp", "ds", "np"]] | None = Field(default=None, max_length=3)
+    conditions: list[Condition] | None = Field(default=None, max_length=3)
     # False: a draft stays a draft (to pilot it first); unset or true: it goes live.
     live: bool | None = None
 

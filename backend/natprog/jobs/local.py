@@ -47,6 +47,7 @@ import psutil
 from natprog.jobs.pool import RESTART_MAX, PoolWorker, Slots, exit_reason
 from natprog.jobs.runner import JobOutcome, PlanRequest, process_name
 from natprog.jobs.worker import is_seconds
+from natprog.study.states import JobStatus
 
 GRACE = 5.0
 CANCEL_GRACE = 2.0
@@ -154,7 +155,7 @@ class LocalProcessRunner:
             if job is None:
                 return False
             if job.job_id in self._queued:
-                self._finish(job, "cancelled", None, None, None)
+                self._finish(job, JobStatus.CANCELLED, None, None, None)
             else:
                 w = self._slots.holding(job)
                 if w is not None:
@@ -216,7 +217,7 @@ class LocalProcessRunner:
                 now = time.monotonic()
                 self._close_deadline = now + timeout
                 for job in list(self._queued.values()):
-                    self._finish(job, "cancelled", None, "the job runner shut down", None)
+                    self._finish(job, JobStatus.CANCELLED, None, "the job runner shut down", None)
                 for w in self._slots.workers:
                     if w is not None and w.job is not None:
                         w.cancelled.set()
@@ -242,7 +243,7 @@ class LocalProcessRunner:
     def _finish(
         self,
         job: _Job,
-        status: str,
+        status: JobStatus,
         result: dict[str, Any] | None,
         error: str | None,
         w: PoolWorker | None,
@@ -281,7 +282,7 @@ class LocalProcessRunner:
         self._counts["crashed"] += 1
         if w.job is not None:
             self._finish(
-                w.job, "error", None, f"worker crashed ({reason}) while running the job", w
+                w.job, JobStatus.ERROR, None, f"worker crashed ({reason}) while running the job", w
             )
         else:
             log.warning("idle planner worker %d died (%s); starting another", w.pid, reason)
@@ -294,13 +295,13 @@ class LocalProcessRunner:
             job = w.job
             if job.cancel_at is not None and now >= job.cancel_at + self._cancel_grace:
                 error = f"the worker did not stop within {self._cancel_grace:g} s of the cancel"
-                self._finish(job, "cancelled", None, error + " and was killed", w)
+                self._finish(job, JobStatus.CANCELLED, None, error + " and was killed", w)
             elif now >= job.dispatched + job.kill_after:
                 error = (
                     f"the search did not stop at its {job.kill_after - self._grace:g} s "
                     f"timeout; its worker was killed after {now - job.dispatched:.1f} s"
                 )
-                self._finish(job, "timeout", None, error, w)
+                self._finish(job, JobStatus.TIMEOUT, None, error, w)
             else:
                 continue
             self._counts["killed"] += 1
@@ -335,7 +336,7 @@ class LocalProcessRunner:
         with self._lock:
             self._state = "closed"
             for job in list(self._active.values()):
-                self._finish(job, "error", None, error, self._slots.holding(job))
+                self._finish(job, JobStatus.ERROR, None, error, self._slots.holding(job))
             for w in self._slots.workers:
                 if w is not None:
                     self._slots.discard(w)
@@ -399,7 +400,7 @@ class LocalProcessRunner:
         for w in self._slots.workers:
             if w is not None and w.job is not None:
                 error = "the job runner shut down; its worker was killed"
-                self._finish(w.job, "cancelled", None, error, w)
+                self._finish(w.job, JobStatus.CANCELLED, None, error, w)
                 self._slots.discard(w)
 
     def _stop_workers(self) -> None:

@@ -38,6 +38,7 @@ from rq.registry import StartedJobRegistry
 
 from natprog.jobs.runner import JobOutcome, PlanRequest, RunnerUnavailable
 from natprog.jobs.worker import is_seconds
+from natprog.study import states  # its JobStatus, apart from rq's
 
 QUEUE = "natprog-planner"
 CANCEL_CHANNEL = "natprog:cancel"  # published: a job id whose search must stop
@@ -126,7 +127,7 @@ class RqRunner:
             if status in (JobStatus.QUEUED, JobStatus.DEFERRED, JobStatus.SCHEDULED):
                 job.cancel()
                 self._counts["cancelled_queued"] += 1
-                self._report(JobOutcome(job_id, "cancelled", None, None, None, 0.0))
+                self._report(JobOutcome(job_id, states.JobStatus.CANCELLED, None, None, None, 0.0))
                 return True
             if status == JobStatus.STARTED:
                 with self._cond:
@@ -214,7 +215,7 @@ class RqRunner:
         )
         log.warning("job %s: %s", job_id, error)
         seconds = time.monotonic() - cancelled_at
-        self._report(JobOutcome(job_id, "cancelled", None, error, None, seconds))
+        self._report(JobOutcome(job_id, states.JobStatus.CANCELLED, None, error, None, seconds))
 
     def _report(self, outcome: JobOutcome) -> None:
         if self._on_done is None:

@@ -15,11 +15,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
-from natprog.study.states import FINAL_JOB
+from natprog.study.states import FINAL_JOB, JobStatus
 
-# "solved", "failed", "timeout" and "cancelled" are the search's own verdicts; "error" means
-# no verdict: the request was invalid, the planner raised, or the worker died.
-STATUSES: tuple[str, ...] = FINAL_JOB
+# SOLVED, FAILED, TIMEOUT and CANCELLED are the search's own verdicts; ERROR means no verdict:
+# the request was invalid, the planner raised, or the worker died. A JobStatus member is its
+# string, so an outcome pickles and crosses a queue as before.
+STATUSES: tuple[JobStatus, ...] = FINAL_JOB
 
 
 def process_name(kind: str) -> str:
@@ -61,7 +62,7 @@ class JobOutcome:
     """
 
     job_id: str
-    status: str
+    status: JobStatus  # one of FINAL_JOB
     result: dict[str, Any] | None
     error: str | None
     worker_pid: int | None

@@ -29,6 +29,7 @@ from typing import Any, Protocol
 from natprog.craftlite import RecipeBook, State
 from natprog.jobs.runner import JobOutcome, PlanRequest
 from natprog.planning.search import release, solve
+from natprog.study.states import JobStatus
 from natprog.systems import library_from_json
 
 SEARCH_SYSTEMS = ("ds", "np")  # DP has no planner: its macros are run, never searched
@@ -99,7 +100,7 @@ def execute(request: PlanRequest, cancelled: CancelFlag) -> JobOutcome:
     """Run one request to an outcome; never raises, so a bad request cannot end the worker."""
     t0 = time.perf_counter()
 
-    def outcome(status: str, result: dict[str, Any] | None, error: str | None) -> JobOutcome:
+    def outcome(status: JobStatus, result: dict[str, Any] | None, error: str | None) -> JobOutcome:
         seconds = time.perf_counter() - t0
         return JobOutcome(request.job_id, status, result, error, os.getpid(), seconds)
 
@@ -108,7 +109,7 @@ def execute(request: PlanRequest, cancelled: CancelFlag) -> JobOutcome:
     except (ValueError, TypeError, KeyError) as err:
         # Invalid library JSON, an unknown item, a malformed book or state: the request is
         # at fault, and the message is meant for whoever wrote it.
-        return outcome("error", None, f"invalid request: {err}")
+        return outcome(JobStatus.ERROR, None, f"invalid request: {err}")
     try:
         result = solve(
             library,
@@ -123,13 +124,13 @@ def execute(request: PlanRequest, cancelled: CancelFlag) -> JobOutcome:
             max_len=request.max_len,
         )
     except ValueError as err:  # the planner's own checks: goal, hint, proposer, max_len
-        return outcome("error", None, f"invalid request: {err}")
+        return outcome(JobStatus.ERROR, None, f"invalid request: {err}")
     except MemoryError:
         raise  # the worker may be unusable: let it die and be replaced (reported as a crash)
     except Exception as err:
         log.exception("planner error in job %s", request.job_id)
-        return outcome("error", None, f"planner error: {type(err).__name__}: {err}")
-    return outcome(result.status, result.to_json(), None)
+        return outcome(JobStatus.ERROR, None, f"planner error: {type(err).__name__}: {err}")
+    return outcome(JobStatus(result.status), result.to_json(), None)
 
 
 def main(tasks: TaskQueue, results: Connection, cancelled: CancelFlag) -> None:

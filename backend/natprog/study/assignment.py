@@ -35,6 +35,7 @@ from natprog.study.errors import Conflict, Invalid, NotFound
 from natprog.study.sessions import ENDED, end_code
 from natprog.study.states import (
     Condition,
+    EntryKind,
     ExperimentStatus,
     LibraryStatus,
     Phase,
@@ -50,7 +51,7 @@ WAIT_SECONDS = 15
 class Entry:
     """What a participant entering gets: a session, or an answer to wait, or no place."""
 
-    kind: str  # session | wait | no_place | expired
+    kind: EntryKind
     token: str | None = None
     session_id: int | None = None
     resumed: bool = False
@@ -180,11 +181,13 @@ def _come_back(
                 "other_prolific_session",
             )
         events.log(db, experiment.id, "session_resumed", {"prolific_pid": ids.pid}, session)
-        return Entry("session", session.token, session.id, resumed=True)
+        return Entry(EntryKind.SESSION, session.token, session.id, resumed=True)
     if session is None:
-        return Entry("expired", completion_code=config.no_place_code, message=ENDED["lease"])
+        return Entry(
+            EntryKind.EXPIRED, completion_code=config.no_place_code, message=ENDED["lease"]
+        )
     return Entry(
-        "expired",
+        EntryKind.EXPIRED,
         completion_code=end_code(session, config),
         message=f"{ENDED.get(session.end_reason or 'lease', ENDED['lease'])}; "
         "thank you for your time",
@@ -195,7 +198,7 @@ def _closed(experiment: Experiment, config: ExperimentConfig) -> Entry | None:
     """The answer when the study is not taking anyone now, or None when it is live."""
     if experiment.status == ExperimentStatus.PAUSED:
         return Entry(
-            "wait",
+            EntryKind.WAIT,
             retry_after=WAIT_SECONDS,
             completion_code=config.no_place_code,
             message="the study is paused; please wait a moment",
@@ -203,7 +206,7 @@ def _closed(experiment: Experiment, config: ExperimentConfig) -> Entry | None:
     if experiment.status != ExperimentStatus.LIVE:
         # A draft or finished study: said so, and no code (nothing here is payable).
         return Entry(
-            "no_place",
+            EntryKind.NO_PLACE,
             message="this study has not opened yet"
             if experiment.status == ExperimentStatus.DRAFT
             else "this study is closed and no longer takes participants",
@@ -218,17 +221,17 @@ def _new_arrival(
     slot, unfinished = _free_slot(db, experiment)
     if slot is not None:
         return _lease(db, experiment, slot, ids)
-    kind = "wait" if unfinished else "no_place"
+    kind = EntryKind.WAIT if unfinished else EntryKind.NO_PLACE
     events.log(db, experiment.id, f"entry_{kind}", {"prolific_pid": ids.pid})
-    if kind == "wait":
+    if kind == EntryKind.WAIT:
         return Entry(
-            "wait",
+            EntryKind.WAIT,
             retry_after=WAIT_SECONDS,
             completion_code=config.no_place_code,
             message="all places are taken right now; one may free up soon",
         )
     return Entry(
-        "no_place",
+        EntryKind.NO_PLACE,
         completion_code=config.no_place_code,
         message="all places in this study are filled",
     )
@@ -302,4 +305,4 @@ def _lease(db: Session, experiment: Experiment, slot: Slot, ids: ProlificIds) ->
         },
         session,
     )
-    return Entry("session", session.token, session.id)
+    return Entry(EntryKind.SESSION, session.token, session.id)

@@ -9,9 +9,9 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from natprog.craftlite import LEAF_ITEMS
+from natprog.study.states import Condition
 
-Condition = Literal["dp", "ds", "np"]
-CONDITIONS: tuple[Condition, ...] = ("dp", "ds", "np")
+CONDITIONS: tuple[Condition, ...] = tuple(Condition)
 
 
 # A config is both a request body and part of responses: forbid unknown fields in requests,

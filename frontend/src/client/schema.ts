@@ -1081,7 +1081,7 @@ export interface components {
              *       "np"
              *     ]
              */
-            conditions: ("dp" | "ds" | "np")[];
+            conditions: components["schemas"]["Condition"][];
             /**
              * Consent Minutes
              * @default 10
@@ -1293,7 +1293,7 @@ export interface components {
              *       "np"
              *     ]
              */
-            conditions: ("dp" | "ds" | "np")[];
+            conditions: components["schemas"]["Condition"][];
             /**
              * Consent Minutes
              * @default 10
@@ -1664,7 +1664,7 @@ export interface components {
             /** Batches */
             batches: number;
             /** Conditions */
-            conditions?: ("dp" | "ds" | "np")[] | null;
+            conditions?: components["schemas"]["Condition"][] | null;
             /** Live */
             live?: boolean | null;
         };
@@ -1825,8 +1825,7 @@ export interface components {
         };
         /** PilotBody */
         PilotBody: {
-            /** Condition */
-            condition?: ("dp" | "ds" | "np") | null;
+            condition?: components["schemas"]["Condition"] | null;
         };
         /**
          * PilotLink
@@ -5434,16 +5433,12 @@ type ReadonlyArray<T> = [
 ] ? Readonly<Exclude<T, undefined>> : Readonly<Exclude<T, undefined>[]>;
 export const conditionValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Condition"]> = ["dp", "ds", "np"];
 export const enteredSessionStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["EnteredSession"]["status"]> = ["session"];
-export const experimentConfigConditionsValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExperimentConfig"]["conditions"]> = ["dp", "ds", "np"];
-export const experimentConfigInputConditionsValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExperimentConfigInput"]["conditions"]> = ["dp", "ds", "np"];
 export const experimentStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["ExperimentStatus"]> = ["draft", "live", "paused", "finished"];
 export const healthStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Health"]["status"]> = ["ok", "degraded"];
 export const jobStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["JobStatus"]> = ["queued", "running", "solved", "failed", "timeout", "cancelled", "error"];
-export const launchBodyConditionsAnyOf0Values: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["LaunchBody"]["conditions"]> = ["dp", "ds", "np"];
 export const notEnteredStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["NotEntered"]["status"]> = ["expired", "no_place", "wait"];
 export const phaseValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Phase"]> = ["consent", "instructions", "task", "questionnaire", "done"];
 export const phaseBodyPhaseValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["PhaseBody"]["phase"]> = ["consent", "instructions", "task", "questionnaire"];
-export const pilotBodyConditionAnyOf0Values: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["PilotBody"]["condition"]> = ["dp", "ds", "np"];
 export const questionKindValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["Question"]["kind"]> = ["likert", "text"];
 export const questionInputKindValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["QuestionInput"]["kind"]> = ["likert", "text"];
 export const sessionStatusValues: ReadonlyArray<FlattenedDeepRequired<components>["schemas"]["SessionStatus"]> = ["active", "completed", "abandoned"];

@@ -15,7 +15,7 @@ from fastapi import APIRouter, status
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
-from natprog.api.deps import CallerDep, ReadDbDep, ServicesDep
+from natprog.api.deps import CallerDep, ServicesDep
 from natprog.api.ratelimit import LimitsDep
 from natprog.api.responses.common import PARTICIPANT_AUTH, Ok, errors
 from natprog.api.responses.participant import (
@@ -44,6 +44,7 @@ from natprog.db.models import StudySession
 from natprog.study import assignment, events, experiments, search_jobs, sessions
 from natprog.study.errors import Invalid
 from natprog.study.prolific import completion_url
+from natprog.study.states import EntryKind
 
 router = APIRouter(tags=["participant"])
 MAX_EVENT_BYTES = 10_000
@@ -53,9 +54,15 @@ MAX_WORKSPACE_BYTES = 200_000
 @router.get(
     "/api/experiments/{experiment_id}/public", response_model=PublicInfo, responses=errors(404, 422)
 )
-def public_info(experiment_id: str, db: ReadDbDep, services: ServicesDep) -> dict[str, Any]:
-    """What the entry page may show before a participant has a session."""
-    experiment = experiments.get(db, experiment_id)
+async def public_info(experiment_id: str, services: ServicesDep) -> dict[str, Any]:
+    """What the entry page may show before a participant has a session.
+
+    Read through `services.read` (one thread-pool call that opens, uses and closes the
+    session), not a yield dependency: FastAPI closes those in another thread-pool call, so
+    under a burst (200 entries at once) every connection was held by a request waiting for a
+    thread to close it while every thread waited for a connection — 503s after the pool's
+    30 s timeout."""
+    experiment = await services.read(lambda db: experiments.get(db, experiment_id))
     config = experiments.config_of(experiment)
     return {
         "id": experiment.id,
@@ -79,7 +86,7 @@ async def enter(experiment_id: str, body: EnterBody, services: ServicesDep) -> d
         )
     )
     data: dict[str, Any] = {"status": entry.kind, "message": entry.message}
-    if entry.kind == "session":
+    if entry.kind == EntryKind.SESSION:
         data.update(token=entry.token, session_id=entry.session_id, resumed=entry.resumed)
     else:
         data.update(
