@@ -26,6 +26,15 @@ class Settings(BaseSettings):
     sweep_seconds: float = Field(default=15.0, gt=0, alias="NATPROG_SWEEP_SECONDS")
     # Off in tests that do not need the model: the distance proposer then falls back to naive.
     embeddings: bool = Field(default=True, alias="NATPROG_EMBEDDINGS")
+    # Each API process's database connections on Postgres: kept open, and opened beyond that
+    # at peaks. A request holds one only inside one thread-pool call (a few ms), so 10 serve
+    # hundreds of requests a second. Every process of a deployment counts against Postgres's
+    # max_connections (100 by default): API processes × (pool + overflow) + 2 per planner
+    # worker must stay below it (docs/scaling.md; `natprog serve` checks it at start).
+    db_pool_size: int = Field(default=5, ge=1, le=500, alias="NATPROG_DB_POOL_SIZE")
+    db_max_overflow: int = Field(default=5, ge=0, le=500, alias="NATPROG_DB_MAX_OVERFLOW")
+    # How long a request waits for a free connection before it is answered 503.
+    db_pool_timeout: float = Field(default=30.0, gt=0, alias="NATPROG_DB_POOL_TIMEOUT")
     # Planner searches on RQ workers (`natprog worker`) over this Redis; unset: a local pool.
     queue_url: str = Field(default="", alias="NATPROG_QUEUE_URL")
     # How much lower than the API's the planner workers' CPU priority is (os.nice), so that a

@@ -37,7 +37,12 @@ def _transaction(factory: sessionmaker, work: Callable[[Session], T]) -> T:
 class Services:
     def __init__(self, settings: Settings, runner: JobRunner | None = None) -> None:
         self.settings = settings
-        self.engine: Engine = make_engine(settings.database_url)
+        self.engine: Engine = make_engine(
+            settings.database_url,
+            pool_size=settings.db_pool_size,
+            max_overflow=settings.db_max_overflow,
+            pool_timeout=settings.db_pool_timeout,
+        )
         self.sessions: sessionmaker = session_factory(self.engine)
         self.read_engine: Engine = (
             make_engine(settings.database_url, read_only=True)

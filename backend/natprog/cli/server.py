@@ -144,6 +144,7 @@ def serve_command(
             "SQLite takes one writer at a time and each process would run its own sweeps",
             param_hint="--processes",
         )
+    _check_connection_budget(settings, processes)
     if processes > 1:
         metrics_dir(settings.data_dir)  # before the app (and prometheus_client) is imported
     from natprog.api.main import create_app
@@ -176,6 +177,35 @@ def serve_command(
         timeout_keep_alive=KEEP_ALIVE_SECONDS,
         **logs,
     )
+
+
+def _check_connection_budget(settings: Settings, processes: int) -> None:
+    """Refuse API processes whose connection pools alone exceed what Postgres accepts: at a
+    peak they would get "too many clients" (a 503 for participants) instead of a connection.
+    Workers and other API machines need their share too (docs/scaling.md)."""
+    if not settings.database_url.startswith("postgresql"):
+        return
+    from natprog.db import make_engine
+    from natprog.db.base import connection_limit
+
+    engine = make_engine(settings.database_url, pool_size=1, max_overflow=0)
+    try:
+        limit = connection_limit(engine)
+    except Exception as err:  # the database is down: the server starts and reports it
+        logging.getLogger(__name__).warning("could not read max_connections: %s", err)
+        return
+    finally:
+        engine.dispose()
+    per_process = settings.db_pool_size + settings.db_max_overflow
+    need = processes * per_process
+    if limit is not None and need > limit:
+        raise typer.BadParameter(
+            f"{processes} API processes × {per_process} connections each "
+            "(NATPROG_DB_POOL_SIZE + NATPROG_DB_MAX_OVERFLOW) = "
+            f"{need}, more than the {limit} Postgres accepts (max_connections less the "
+            "reserved ones): lower the pool or the processes, or raise max_connections",
+            param_hint="--processes",
+        )
 
 
 def metrics_dir(data_dir: Path) -> None:

@@ -31,7 +31,12 @@ def is_sqlite(url: str) -> bool:
 
 
 def make_engine(
-    url: str, *, read_only: bool = False, pool_size: int = 10, max_overflow: int = 20
+    url: str,
+    *,
+    read_only: bool = False,
+    pool_size: int = 5,
+    max_overflow: int = 5,
+    pool_timeout: float = 30.0,
 ) -> Engine:
     """An engine for `url`. On SQLite, `read_only` engines begin deferred transactions: they
     read a consistent WAL snapshot without taking the write lock, so polls and exports never
@@ -65,8 +70,25 @@ def make_engine(
             conn.exec_driver_sql("BEGIN" if read_only else "BEGIN IMMEDIATE")
 
         return engine
-    return create_engine(url, pool_size=pool_size, max_overflow=max_overflow, pool_pre_ping=True)
+    return create_engine(
+        url,
+        pool_size=pool_size,
+        max_overflow=max_overflow,
+        pool_timeout=pool_timeout,
+        pool_pre_ping=True,
+    )
 
 
 def session_factory(engine: Engine) -> sessionmaker:
     return sessionmaker(engine, expire_on_commit=False)
+
+
+def connection_limit(engine: Engine) -> int | None:
+    """How many connections Postgres takes from non-superusers (max_connections less the
+    reserved ones); None on SQLite. Every API process and planner worker draws on it."""
+    if engine.dialect.name != "postgresql":
+        return None
+    with engine.connect() as conn:
+        total = int(conn.exec_driver_sql("SHOW max_connections").scalar_one())
+        reserved = int(conn.exec_driver_sql("SHOW superuser_reserved_connections").scalar_one())
+    return total - reserved
