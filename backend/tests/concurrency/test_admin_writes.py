@@ -91,13 +91,12 @@ def test_admin_writes_during_a_participant_burst(client, experiment, participant
     assert len(during) == 3 and all(e["status"] == "paused" for e in during)
 
 
+@pytest.mark.parametrize("database_url", ["sqlite"], indirect=True)  # its single write lock
 def test_reads_answer_while_admin_writes_wait_for_sqlite(
     client, database_url, experiment, participant, fire
 ) -> None:
     """While another writer holds SQLite's write lock, 45 experimenter writes wait for it:
     they wait in the event loop, not on pool threads, so a participant's page still loads."""
-    if not database_url.startswith("sqlite"):
-        pytest.skip("SQLite's single write lock; Postgres writers lock rows, not the database")
     exp = experiment(batches=1, conditions=["dp"])
     reader = participant(exp, "reader")
     reader.start_task()

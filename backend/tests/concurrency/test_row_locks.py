@@ -18,13 +18,16 @@ from natprog.study import events, sessions
 from tests.api.conftest import ADMIN
 from tests.dbs import postgres_reachable
 
-pytestmark = pytest.mark.skipif(not postgres_reachable(), reason="row locks are Postgres's")
+# SQLite locks the whole database, so there are no row locks to test there: these tests run
+# on Postgres only (reachable on every machine of this project's kind, and required in CI).
+pytestmark = [
+    pytest.mark.skipif(not postgres_reachable(), reason="row locks are Postgres's"),
+    pytest.mark.parametrize("database_url", ["postgres"], indirect=True),
+]
 
 
 @pytest.fixture
 def pg_url(database_url: str) -> str:
-    if not database_url.startswith("postgresql"):
-        pytest.skip("SQLite locks the whole database: there are no row locks to test")
     return database_url
 
 
