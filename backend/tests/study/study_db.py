@@ -7,6 +7,9 @@ the goals built, which are set directly so the test does not have to solve recip
 
 from __future__ import annotations
 
+import csv
+import io
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,6 +40,18 @@ def migrated_sqlite(directory: Path) -> str:
     cfg.attributes["database_url"] = url
     command.upgrade(cfg, "head")
     return url
+
+
+def unzip(data: bytes) -> dict[str, str]:
+    """An export's files by name, after checking every member's CRC."""
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        assert zf.testzip() is None
+        return {name: zf.read(name).decode("utf-8") for name in zf.namelist()}
+
+
+def csv_rows(files: dict[str, str], name: str) -> list[dict[str, str]]:
+    """The rows of `<name>.csv` in unzipped export files (newline="" as the csv module asks)."""
+    return list(csv.DictReader(io.StringIO(files[f"{name}.csv"], newline="")))
 
 
 @dataclass

@@ -6,12 +6,9 @@ import csv
 import io
 import json
 import re
-import zipfile
-from collections.abc import Iterator
 
 import pytest
 from sqlalchemy import func, select
-from sqlalchemy.orm import Session
 
 from natprog.db import Base, make_engine, session_factory
 from natprog.db.models import Event, Experiment
@@ -31,7 +28,18 @@ from natprog.study.export import (
 from natprog.study.export_columns import DESCRIPTIONS, EXCLUDED
 from natprog.study.export_scrub import REDACTED_TOKEN
 from natprog.study.export_tables import SESSION_JOINED, SESSION_MEASURES
-from tests.study.study_db import BONUS_PER_GOAL, OTHER, P1, P2, P3, Study, migrated_sqlite, populate
+from tests.study.study_db import (
+    BONUS_PER_GOAL,
+    OTHER,
+    P1,
+    P2,
+    P3,
+    Study,
+    csv_rows,
+    migrated_sqlite,
+    populate,
+    unzip,
+)
 
 SECRET = "server-secret"
 FILES = {f"{m.__table__.name}.csv" for m in MODELS} | {
@@ -53,24 +61,6 @@ PSEUDONYM = re.compile(r"^P-[0-9a-f]{12}$")
 @pytest.fixture(scope="module")
 def study(tmp_path_factory) -> Study:
     return populate(migrated_sqlite(tmp_path_factory.mktemp("export")))
-
-
-@pytest.fixture
-def db(study) -> Iterator[Session]:
-    engine = make_engine(study.url)
-    with session_factory(engine)() as session:
-        yield session
-    engine.dispose()
-
-
-def unzip(data: bytes) -> dict[str, str]:
-    with zipfile.ZipFile(io.BytesIO(data)) as zf:
-        assert zf.testzip() is None
-        return {name: zf.read(name).decode("utf-8") for name in zf.namelist()}
-
-
-def table(files: dict[str, str], name: str) -> list[dict[str, str]]:
-    return list(csv.DictReader(io.StringIO(files[f"{name}.csv"])))
 
 
 @pytest.fixture
@@ -101,26 +91,26 @@ def test_each_csv_has_the_models_columns_and_only_this_experiments_rows(raw, stu
             if name == "sessions"
             else []
         )
-        rows = table(raw, name)
+        rows = csv_rows(raw, name)
         assert rows or name not in FILLED, f"{name}.csv has no rows"
         for row in rows:
             if "experiment_id" in row:
                 assert row["experiment_id"] == study.experiment_id, name
-    assert [r["id"] for r in table(raw, "experiments")] == [study.experiment_id]
-    chains = {r["id"] for r in table(raw, "chains")}
-    assert {r["chain_id"] for r in table(raw, "library_entries")} <= chains
-    assert len(table(raw, "slots")) == 2 * 3  # dp and np chains of 3 generations
+    assert [r["id"] for r in csv_rows(raw, "experiments")] == [study.experiment_id]
+    chains = {r["id"] for r in csv_rows(raw, "chains")}
+    assert {r["chain_id"] for r in csv_rows(raw, "library_entries")} <= chains
+    assert len(csv_rows(raw, "slots")) == 2 * 3  # dp and np chains of 3 generations
     everything = "".join(raw.values())
     assert study.other_id not in everything
     assert not any(other in everything for other in OTHER)
 
 
 def test_participants_sessions_and_their_events_are_all_there(raw, db, study) -> None:
-    participants = table(raw, "participants")
+    participants = csv_rows(raw, "participants")
     assert {p["prolific_pid"] for p in participants} == {P1[0], P2[0]}
     by_pid = {p["prolific_pid"]: p for p in participants}
     assert (by_pid[P1[0]]["study_id"], by_pid[P1[0]]["prolific_session_id"]) == P1[1:]
-    sessions = {s["participant_id"]: s for s in table(raw, "sessions")}
+    sessions = {s["participant_id"]: s for s in csv_rows(raw, "sessions")}
     done = sessions[by_pid[P1[0]]["id"]]
     assert (done["status"], done["phase"], done["condition"]) == ("completed", "done", "dp")
     assert len(json.loads(done["built"])) == study.goals_built
@@ -128,7 +118,7 @@ def test_participants_sessions_and_their_events_are_all_there(raw, db, study) ->
     active = sessions[by_pid[P2[0]]["id"]]
     assert active["status"] == "active"
     assert active["finished_at"] == ""  # NULL is an empty cell
-    kinds = {(e["session_id"], e["kind"]) for e in table(raw, "events")}
+    kinds = {(e["session_id"], e["kind"]) for e in csv_rows(raw, "events")}
     assert {
         (done["id"], "slot_leased"),
         (done["id"], "library_add"),
@@ -142,11 +132,11 @@ def test_participants_sessions_and_their_events_are_all_there(raw, db, study) ->
     expected = db.scalar(
         select(func.count(Event.id)).where(Event.experiment_id == study.experiment_id)
     )
-    assert len(table(raw, "events")) == expected
-    [entry] = table(raw, "library_entries")
+    assert len(csv_rows(raw, "events")) == expected
+    [entry] = csv_rows(raw, "library_entries")
     assert (entry["status"], entry["session_id"]) == ("committed", done["id"])
     assert json.loads(entry["entry"])["name"] == "two_wood"
-    [job] = table(raw, "planner_jobs")
+    [job] = csv_rows(raw, "planner_jobs")
     assert (job["session_id"], job["cancel_requested"]) == (active["id"], "false")
     assert json.loads(job["result"]) == {"actions": [], "reason": "no plan"}
 
@@ -154,7 +144,7 @@ def test_participants_sessions_and_their_events_are_all_there(raw, db, study) ->
 def test_events_jsonl_has_one_full_event_per_line(raw) -> None:
     lines = raw["events.jsonl"].splitlines()
     parsed = [json.loads(line) for line in lines]
-    from_csv = table(raw, "events")
+    from_csv = csv_rows(raw, "events")
     assert [e["id"] for e in parsed] == [int(e["id"]) for e in from_csv]
     for line, row in zip(parsed, from_csv, strict=True):
         assert set(line) == {*exported_columns(Event), "condition", "generation"}
@@ -168,7 +158,7 @@ def test_events_jsonl_has_one_full_event_per_line(raw) -> None:
 def test_config_json_is_the_experiments_config(raw, db, study) -> None:
     experiment = db.get(Experiment, study.experiment_id)
     assert json.loads(raw["config.json"]) == experiment.config
-    assert json.loads(table(raw, "experiments")[0]["config"]) == experiment.config
+    assert json.loads(csv_rows(raw, "experiments")[0]["config"]) == experiment.config
 
 
 def test_bonus_is_per_goal_times_goals_built_for_completed_sessions(raw, db, study) -> None:
@@ -244,7 +234,7 @@ def test_the_pseudonymised_export_holds_no_prolific_id_anywhere(pseudo, raw, stu
             assert value not in text, f"raw Prolific ID in {name}"
     # The raw export does hold them, so the check above is not vacuous.
     assert all(value in "".join(raw.values()) for value in study.raw_ids)
-    participants = table(pseudo, "participants")
+    participants = csv_rows(pseudo, "participants")
     for p in participants:
         for column in ("prolific_pid", "study_id", "prolific_session_id"):
             assert PSEUDONYM.match(p[column]), p[column]
@@ -255,7 +245,7 @@ def test_the_pseudonymised_export_holds_no_prolific_id_anywhere(pseudo, raw, stu
 def test_pseudonyms_are_consistent_across_the_files(pseudo, study) -> None:
     key = pseudonym_key(study.experiment_id, SECRET)
     p1 = pseudonym(key, P1[0])
-    assert p1 in {p["prolific_pid"] for p in table(pseudo, "participants")}
+    assert p1 in {p["prolific_pid"] for p in csv_rows(pseudo, "participants")}
     assert pseudo["bonus.csv"] == f"{p1},{BONUS_PER_GOAL * study.goals_built:.2f}\n"
     payloads = [json.loads(line)["payload"] for line in pseudo["events.jsonl"].splitlines()]
     waiting = [p["prolific_pid"] for p in payloads if "prolific_pid" in p]
@@ -329,6 +319,6 @@ def test_an_experiment_without_participants_exports_empty_tables(tmp_path) -> No
         files = unzip(export_zip(db, experiment.id))
     engine.dispose()
     assert files["bonus.csv"] == ""
-    assert table(files, "participants") == []
-    assert len(table(files, "events")) == 1  # experiment_created
+    assert csv_rows(files, "participants") == []
+    assert len(csv_rows(files, "events")) == 1  # experiment_created
     assert "## participants.csv (0 rows)" in files["README.md"]

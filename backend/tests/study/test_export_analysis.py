@@ -4,50 +4,21 @@ refused and successful Teach attempts in the event log, and the software version
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import re
 import subprocess
-import zipfile
-from collections.abc import Iterator
 from datetime import timedelta
 from importlib import metadata
 
 import pytest
 from sqlalchemy.orm import Session
 
-from natprog.db import make_engine, session_factory
 from natprog.db.models import Experiment, PlannerJob, StudySession, utcnow
 from natprog.study import events, sessions
 from natprog.study.export import export_zip
-from tests.dbs import backends, fresh_database
-from tests.study.study_db import BONUS_PER_GOAL, P1, P2, REPO, Study, populate
+from tests.study.study_db import BONUS_PER_GOAL, P1, P2, REPO, Study, csv_rows, unzip
 
 SECRET = "server-secret"
-
-
-@pytest.fixture(scope="module", params=backends())
-def study(request, tmp_path_factory) -> Iterator[Study]:
-    for url in fresh_database(request.param, tmp_path_factory.mktemp(request.param)):
-        yield populate(url)
-
-
-@pytest.fixture
-def db(study) -> Iterator[Session]:
-    engine = make_engine(study.url)
-    with session_factory(engine)() as session:
-        yield session
-    engine.dispose()
-
-
-def unzip(data: bytes) -> dict[str, str]:
-    with zipfile.ZipFile(io.BytesIO(data)) as zf:
-        return {name: zf.read(name).decode("utf-8") for name in zf.namelist()}
-
-
-def table(files: dict[str, str], name: str) -> list[dict[str, str]]:
-    return list(csv.DictReader(io.StringIO(files[f"{name}.csv"])))
 
 
 def exported(db: Session, study: Study) -> dict[str, str]:
@@ -82,22 +53,22 @@ def test_planner_jobs_are_listed_in_the_order_they_were_submitted(db, study) -> 
             )
         )
     db.commit()
-    jobs = [j for j in table(exported(db, study), "planner_jobs") if j["hint"] == "order test"]
+    jobs = [j for j in csv_rows(exported(db, study), "planner_jobs") if j["hint"] == "order test"]
     assert [j["id"] for j in jobs] == ids
-    times = [j["created_at"] for j in table(exported(db, study), "planner_jobs")]
+    times = [j["created_at"] for j in csv_rows(exported(db, study), "planner_jobs")]
     assert times == sorted(times)
 
 
 def test_events_and_jobs_carry_the_sessions_condition_and_generation(db, study) -> None:
     files = exported(db, study)
     s1, s2 = by_pid(db, study, P1[0]), by_pid(db, study, P2[0])
-    rows = table(files, "events")
+    rows = csv_rows(files, "events")
     for row in rows:
         if row["session_id"] == str(s1.id):
             assert (row["condition"], row["generation"]) == ("dp", "1")
         elif row["session_id"] == "":
             assert (row["condition"], row["generation"]) == ("", "")
-    jobs = table(files, "planner_jobs")
+    jobs = csv_rows(files, "planner_jobs")
     assert jobs and all(
         (j["condition"], j["generation"]) == ("np", str(s2.generation)) for j in jobs
     )
@@ -109,7 +80,7 @@ def test_events_and_jobs_carry_the_sessions_condition_and_generation(db, study) 
 def test_sessions_have_the_analysis_ready_columns(db, study) -> None:
     files = exported(db, study)
     s1, s2 = by_pid(db, study, P1[0]), by_pid(db, study, P2[0])
-    rows = {r["id"]: r for r in table(files, "sessions")}
+    rows = {r["id"]: r for r in csv_rows(files, "sessions")}
     done, active = rows[str(s1.id)], rows[str(s2.id)]
     assert done["goals_built"] == str(study.goals_built)
     assert float(done["bonus"]) == pytest.approx(BONUS_PER_GOAL * study.goals_built)
@@ -142,9 +113,9 @@ def test_a_taught_macro_and_refused_attempts_are_in_the_event_log(db, study) -> 
     sessions.record_ui_event(db, s2, "run_refused", {"mode": "np", "reasons": ["no goal"]})
     sessions.record_ui_event(db, s2, "teach_refused", {"name": "x", "reasons": ["empty"]})
     files = exported(db, study)
-    kinds = [e["kind"] for e in table(files, "events") if e["session_id"] == str(s2.id)]
+    kinds = [e["kind"] for e in csv_rows(files, "events") if e["session_id"] == str(s2.id)]
     assert "ui_run_refused" in kinds and "ui_teach_refused" in kinds
-    row = next(r for r in table(files, "sessions") if r["id"] == str(s2.id))
+    row = next(r for r in csv_rows(files, "sessions") if r["id"] == str(s2.id))
     assert int(row["refused_attempts"]) >= 2
     readme = files["README.md"]
     assert "ui_run_refused" in readme and "dp_teach (a Teach: ok true" in readme
@@ -168,12 +139,12 @@ def test_the_export_records_the_software_version_and_the_config(db, study) -> No
     assert known.returncode == 0
     experiment = db.get(Experiment, study.experiment_id)
     assert manifest["config"] == experiment.config
-    assert manifest["rows"]["sessions"] == len(table(files, "sessions"))
+    assert manifest["rows"]["sessions"] == len(csv_rows(files, "sessions"))
     assert f"natprog {metadata.version('natprog')}" in files["README.md"]
 
 
 def test_events_logged_without_a_session_export_with_empty_joins(db, study) -> None:
     events.log(db, study.experiment_id, "note", {"text": "experiment-level"})
     db.commit()
-    rows = [r for r in table(exported(db, study), "events") if r["kind"] == "note"]
+    rows = [r for r in csv_rows(exported(db, study), "events") if r["kind"] == "note"]
     assert rows and (rows[-1]["condition"], rows[-1]["generation"]) == ("", "")

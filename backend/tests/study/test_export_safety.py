@@ -7,20 +7,15 @@ import csv
 import io
 import json
 import math
-import zipfile
-from collections.abc import Iterator
 
-import pytest
 from sqlalchemy import text
 from sqlalchemy.orm import Session
 
-from natprog.db import make_engine, session_factory
 from natprog.db.models import Participant, PlannerJob, StudySession, utcnow
 from natprog.study import events
 from natprog.study.export import export_zip
 from natprog.study.export_cells import clean_json, neutralise, text_cell
-from tests.dbs import backends, fresh_database
-from tests.study.study_db import P2, Study, populate
+from tests.study.study_db import P2, Study, csv_rows, unzip
 
 SECRET = "server-secret"
 # JSON texts an older server (or SQLite's tolerance) may have stored in a JSON column.
@@ -30,29 +25,6 @@ HOSTILE_JSON = {
     "nul": '{"text": "a\\u0000b"}',
 }
 FORMULAS = ['=HYPERLINK("http://x")', "+1+1", "-2+3", "@SUM(A1)", "\tx", "\rx"]
-
-
-@pytest.fixture(scope="module", params=backends())
-def study(request, tmp_path_factory) -> Iterator[Study]:
-    for url in fresh_database(request.param, tmp_path_factory.mktemp(request.param)):
-        yield populate(url)
-
-
-@pytest.fixture
-def db(study) -> Iterator[Session]:
-    engine = make_engine(study.url)
-    with session_factory(engine)() as session:
-        yield session
-    engine.dispose()
-
-
-def unzip(data: bytes) -> dict[str, str]:
-    with zipfile.ZipFile(io.BytesIO(data)) as zf:
-        return {name: zf.read(name).decode("utf-8") for name in zf.namelist()}
-
-
-def csv_rows(files: dict[str, str], name: str) -> list[dict[str, str]]:
-    return list(csv.DictReader(io.StringIO(files[f"{name}.csv"], newline="")))
 
 
 def strict_json(line: str):
