@@ -26,10 +26,11 @@ from rq import Worker
 
 from natprog.api.main import create_app
 from natprog.db import make_engine, session_factory
-from natprog.db.models import PlannerJob, StudySession, utcnow
+from natprog.db.models import PlannerJob, utcnow
 from natprog.jobs.rq_runner import HOLDER, QUEUE
 from tests.api.conftest import ADMIN, Participant, make_settings
 from tests.dbs import fresh_database, postgres_reachable
+from tests.jobs.job_rows import insert_job
 
 BACKEND = Path(__file__).resolve().parents[2]
 REDIS_HOST = "redis://127.0.0.1:6379"
@@ -119,28 +120,9 @@ def in_task(client: TestClient, exp: str, pid: str | None = None) -> Participant
 def queued_row(database_url: str, session_id: int) -> str:
     """A job row as `search_jobs.submit` writes it for the RQ runner, for requests the test
     builds itself (a search that runs for ever, a stubborn one)."""
-    engine = make_engine(database_url)
-    with session_factory(engine)() as db:
-        session = db.get(StudySession, session_id)
-        assert session is not None
-        job = PlannerJob(
-            id=secrets.token_hex(8),
-            experiment_id=session.experiment_id,
-            session_id=session.id,
-            status="queued",
-            goal="bread",
-            hint="craft bread",
-            system="np",
-            proposer="naive",
-            created_at=utcnow(),
-            owner=HOLDER,
-            heartbeat_at=utcnow(),
-        )
-        db.add(job)
-        db.commit()
-        job_id = job.id
-    engine.dispose()
-    return job_id
+    return insert_job(
+        database_url, session_id, status="queued", owner=HOLDER, heartbeat_at=utcnow()
+    )
 
 
 def job_row(database_url: str, job_id: str) -> PlannerJob:

@@ -8,43 +8,30 @@ cancel route) on SQLite and Postgres.
 
 from __future__ import annotations
 
-import secrets
 import time
 from datetime import timedelta
 
 from natprog.db import make_engine, session_factory
-from natprog.db.models import PlannerJob, StudySession, utcnow
+from natprog.db.models import PlannerJob, utcnow
 from natprog.study import job_holders
 from tests.jobs.conftest import long
+from tests.jobs.job_rows import insert_job
 
 DEAD = "api:elsewhere:4242:dead00"
 
 
 def orphan(database_url: str, session_id: int, silent_for: float = 1.0) -> str:
     """A running job of a process killed `silent_for` seconds ago (its last heartbeat)."""
-    engine = make_engine(database_url)
-    with session_factory(engine)() as db:
-        session = db.get(StudySession, session_id)
-        assert session is not None
-        job = PlannerJob(
-            id=secrets.token_hex(8),
-            experiment_id=session.experiment_id,
-            session_id=session.id,
-            status="running",
-            goal="bread",
-            hint="craft bread",
-            system="np",
-            proposer="naive",
-            created_at=utcnow() - timedelta(seconds=silent_for),
-            started_at=utcnow() - timedelta(seconds=silent_for),
-            owner=DEAD,
-            heartbeat_at=utcnow() - timedelta(seconds=silent_for),
-        )
-        db.add(job)
-        db.commit()
-        job_id = job.id
-    engine.dispose()
-    return job_id
+    silent_since = utcnow() - timedelta(seconds=silent_for)
+    return insert_job(
+        database_url,
+        session_id,
+        status="running",
+        created_at=silent_since,
+        started_at=silent_since,
+        owner=DEAD,
+        heartbeat_at=silent_since,
+    )
 
 
 def test_a_dead_processs_job_fails_within_10_s_and_a_new_search_starts(
