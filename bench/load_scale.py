@@ -35,7 +35,6 @@ from contextlib import suppress
 from pathlib import Path
 from typing import Any
 
-import httpx
 import psutil
 import redis
 
@@ -44,6 +43,7 @@ from common import machine_info, markdown_table
 from loadtest.metrics import RssSampler
 from loadtest.report import RESULTS_DIR, is_load_endpoint, section
 from loadtest.scenario import Outcome, drive, server_log_problems
+from loadtest.scenario import outcome as scenario_outcome
 from loadtest.server import Server, fresh_database
 from loadtest.settings import NATPROG
 
@@ -77,36 +77,21 @@ class ScaleServer(Server):
     def start(self, timeout: float = 120.0) -> float:
         t0 = time.monotonic()
         subprocess.run([str(NATPROG), "migrate"], env=self.env, cwd=self.workdir, check=True)
-        with self.worker_log.open("wb") as log:
-            self.pool = subprocess.Popen(
-                [str(NATPROG), "worker", "--processes", str(self.worker_processes)],
-                cwd=self.workdir,
-                env=self.env,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )
-        cmd = [str(NATPROG), "serve", "--host", "127.0.0.1", "--port", str(self.port)]
-        cmd += ["--processes", str(self.api_processes)]
-        with self.log_path.open("wb") as log:
-            self.proc = subprocess.Popen(
-                cmd,
-                cwd=self.workdir,
-                env=self.env,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )
-        deadline = t0 + timeout
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None or self.pool.poll() is not None:
-                raise RuntimeError(f"the server or the workers exited:\n{self.tail()}")
-            with suppress(httpx.HTTPError):
-                r = httpx.get(f"{self.base}/api/health", timeout=2.0)
-                if r.status_code == 200 and r.json().get("workers") == self.worker_processes:
-                    return time.monotonic() - t0
-            time.sleep(0.2)
-        raise RuntimeError(f"not ready after {timeout:.0f} s:\n{self.tail()}")
+        self.pool = self.spawn(
+            ["worker", "--processes", str(self.worker_processes)], self.worker_log
+        )
+        cmd = ["serve", "--host", "127.0.0.1", "--port", str(self.port)]
+        self.proc = self.spawn([*cmd, "--processes", str(self.api_processes)], self.log_path)
+        return self.wait_ready(t0, timeout)
+
+    def exited(self) -> str | None:
+        assert self.proc is not None and self.pool is not None
+        if self.proc.poll() is not None or self.pool.poll() is not None:
+            return "the server or the workers exited"
+        return None
+
+    def healthy(self, health: dict[str, Any]) -> bool:
+        return health.get("workers") == self.worker_processes
 
     def children(self) -> list[psutil.Process]:
         kids = super().children()
@@ -154,19 +139,8 @@ def run(args: argparse.Namespace) -> tuple[Outcome, dict[str, Any]]:
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
         r.flushdb()
-    wall = sampler.t1 - sampler.t0
-    outcome = Outcome(
-        "postgres",
-        time.perf_counter() - t0,
-        startup,
-        metrics,
-        burst,
-        info,
-        sampler.procs,
-        wall,
-        sampler.cpu(),
-        problems,
-    )
+    outcome = scenario_outcome("postgres", t0, startup, (metrics, burst, info), sampler, problems)
+    wall = outcome.wall
     requests = sum(len(v) for e, v in metrics.latency.items() if is_load_endpoint(e))
     extra = {
         "requests": requests,

@@ -264,6 +264,31 @@ class Outcome:
     log_problems: list[str]
 
 
+def outcome(
+    kind: str,
+    t0: float,
+    startup: float,
+    driven: tuple[Metrics, Metrics | None, dict[str, Any]],
+    sampler: RssSampler,
+    problems: list[str],
+) -> Outcome:
+    """The run's Outcome from what `drive` returned and what the sampler saw; `t0` is the
+    run's start (time.perf_counter)."""
+    metrics, burst, info = driven
+    return Outcome(
+        kind,
+        time.perf_counter() - t0,
+        startup,
+        metrics,
+        burst,
+        info,
+        sampler.procs,
+        sampler.t1 - sampler.t0,
+        sampler.cpu(),
+        problems,
+    )
+
+
 def run_one(kind: str, args: argparse.Namespace) -> Outcome:
     """Start a server on a fresh database of `kind`, drive it, stop it, drop the database."""
     workdir = Path(tempfile.mkdtemp(prefix=f"natprog-load-{kind}-"))
@@ -289,19 +314,7 @@ def run_one(kind: str, args: argparse.Namespace) -> Outcome:
                 print(f"[{kind}] server log kept at {kept}")
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
-    wall = sampler.t1 - sampler.t0
-    return Outcome(
-        kind,
-        time.perf_counter() - t0,
-        startup,
-        metrics,
-        burst,
-        info,
-        sampler.procs,
-        wall,
-        sampler.cpu(),
-        problems,
-    )
+    return outcome(kind, t0, startup, (metrics, burst, info), sampler, problems)
 
 
 # -- reporting --------------------------------------------------------------------------------

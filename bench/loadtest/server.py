@@ -81,24 +81,43 @@ class Server:
 
     def start(self, timeout: float = 90.0) -> float:
         """Start and wait for /api/health to say ok; returns the seconds it took."""
-        cmd = [str(NATPROG), "serve", "--migrate", "--host", "127.0.0.1", "--port", str(self.port)]
         t0 = time.monotonic()
-        with self.log_path.open("wb") as log:
-            self.proc = subprocess.Popen(
-                cmd,
+        cmd = ["serve", "--migrate", "--host", "127.0.0.1", "--port", str(self.port)]
+        self.proc = self.spawn(cmd, self.log_path)
+        return self.wait_ready(t0, timeout)
+
+    def spawn(self, args: list[str], log_path: Path) -> subprocess.Popen[bytes]:
+        """`natprog <args>` in a process group of its own, its output in `log_path`."""
+        with log_path.open("wb") as log:
+            return subprocess.Popen(
+                [str(NATPROG), *args],
                 cwd=self.workdir,  # ./data and anything relative stays in the temporary dir
                 env=self.env,
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 start_new_session=True,
             )
+
+    def exited(self) -> str | None:
+        """Why the run cannot go on (a process exited), or None."""
+        assert self.proc is not None
+        if self.proc.poll() is not None:
+            return f"the server exited with {self.proc.returncode}"
+        return None
+
+    def healthy(self, health: dict[str, Any]) -> bool:
+        """Whether /api/health's answer means ready."""
+        return health.get("status") == "ok"
+
+    def wait_ready(self, t0: float, timeout: float) -> float:
+        """Poll /api/health until `healthy`; the seconds since `t0`."""
         deadline = t0 + timeout
         while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"the server exited with {self.proc.returncode}:\n{self.tail()}")
+            if (why := self.exited()) is not None:
+                raise RuntimeError(f"{why}:\n{self.tail()}")
             with suppress(httpx.HTTPError):
                 r = httpx.get(f"{self.base}/api/health", timeout=2.0)
-                if r.status_code == 200 and r.json().get("status") == "ok":
+                if r.status_code == 200 and self.healthy(r.json()):
                     return time.monotonic() - t0
             time.sleep(0.2)
         raise RuntimeError(f"the server was not healthy after {timeout:.0f} s:\n{self.tail()}")
