@@ -17,8 +17,7 @@ import httpx
 import psutil
 
 from loadtest.settings import ADMIN_TOKEN, NATPROG, PG_ADMIN, PG_URL
-from natprog.craftlite import CRAFT, RAW, book, parse_action
-from natprog.systems import Decomposition, NPLibrary, SubProblem
+from natprog.systems.examples import explosive_library
 
 
 def free_port() -> int:
@@ -168,33 +167,14 @@ class Server:
 
 
 def explosive_entries() -> list[dict[str, Any]]:
-    """The explosive NP library of backend/tests/libraries.py, as committed library rows.
+    """natprog.systems.examples' explosive NP library, as committed library rows.
 
-    Rebuilt here rather than imported from the tests, so this script does not depend on the
-    test package's layout. Under the all-A book each simple item can be made "with a spare"
-    of any other, so a search for bread, bed or clock never runs out of new states and runs
-    until it is cancelled or times out: the long search a Cancel button is for.
+    Under the all-A book each simple item can be made "with a spare" of any other, so a
+    search for bread, bed or clock never runs out of new states and runs until it is
+    cancelled or times out: the long search a Cancel button is for.
     """
-    items = ["wood_plank", "string", "sand", "fire", "wood_stick", "cloth", "paper", "iron"]
-    bk = book(0, 0.0)
-
-    def base(item: str) -> list[int | SubProblem]:
-        steps: list[int | SubProblem] = []
-        for x in bk.recipe(item):
-            if x not in RAW:
-                steps.append(SubProblem(x, f"make {x}"))
-            steps.append(parse_action(f"input {x}"))
-        return [*steps, CRAFT]
-
-    library = NPLibrary()
-    for item in items:
-        library.add(Decomposition(item, f"make {item}", tuple(base(item))))
-        for spare in items:
-            if spare != item:
-                steps = (SubProblem(spare, f"make {spare}"), *base(item))
-                library.add(Decomposition(item, f"make {item} and a {spare}", steps))
     out = []
-    for i, entry in enumerate(library.entries):
+    for i, entry in enumerate(explosive_library().entries):
         data = entry.to_json(i)
         data.pop("id", None)
         out.append(data)
