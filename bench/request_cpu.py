@@ -20,6 +20,7 @@ from pathlib import Path
 import httpx
 import psutil
 
+from api_setup import participant_in_task
 from common import machine_info, markdown_table
 from loadtest.server import Server, fresh_database
 from loadtest.settings import ADMIN_TOKEN
@@ -33,16 +34,9 @@ def measure(db: str, n: int) -> list[tuple[str, int, float, float]]:
         try:
             admin = {"Authorization": f"Bearer {ADMIN_TOKEN}"}
             c = httpx.Client(base_url=server.base, timeout=30)
-            body = {"name": "cpu", "conditions": ["dp"], "generations": 2}
-            exp = c.post("/api/admin/experiments", json=body, headers=admin).json()["id"]
-            c.post(f"/api/admin/experiments/{exp}/launch", json={"batches": 1}, headers=admin)
-            entry = c.post(
-                f"/api/experiments/{exp}/enter",
-                json={"PROLIFIC_PID": "cpu1", "STUDY_ID": "s", "SESSION_ID": "s1"},
-            ).json()
+            config = {"name": "cpu", "conditions": ["dp"], "generations": 2}
+            entry = participant_in_task(c, admin, config, "cpu1")
             h = {"Authorization": f"Bearer {entry['token']}"}
-            c.post("/api/session/phase", json={"phase": "instructions", "agree": True}, headers=h)
-            c.post("/api/session/phase", json={"phase": "task"}, headers=h)
             proc = psutil.Process(server.pid)
             calls = [
                 ("GET /api/session", lambda: c.get("/api/session", headers=h)),

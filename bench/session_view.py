@@ -23,10 +23,11 @@ from pathlib import Path
 
 from fastapi.testclient import TestClient
 
+from api_setup import committed_rows, participant_in_task
 from common import Report, ms, summary
 from natprog.api.main import create_app
 from natprog.cli.server import migrate
-from natprog.db.models import LibraryEntry, StudySession, utcnow
+from natprog.db.models import StudySession
 from natprog.settings import Settings
 from natprog.systems import DPLibrary
 from natprog.systems.dp import Macro
@@ -53,17 +54,9 @@ def main() -> None:
         __doc__.split("\n\n")[1],
     )
     with TestClient(create_app(settings)) as client:
-        body = {"name": "bench", "conditions": ["dp"], "proposer": "naive"}
-        exp = client.post("/api/admin/experiments", json=body, headers=ADMIN).json()["id"]
-        client.post(f"/api/admin/experiments/{exp}/launch", json={"batches": 1}, headers=ADMIN)
-        entry = client.post(
-            f"/api/experiments/{exp}/enter",
-            json={"PROLIFIC_PID": "bench", "STUDY_ID": "s", "SESSION_ID": "x"},
-        ).json()
+        config = {"name": "bench", "conditions": ["dp"], "proposer": "naive"}
+        entry = participant_in_task(client, ADMIN, config, "bench")
         headers = {"Authorization": f"Bearer {entry['token']}"}
-        client.post("/api/session/phase", json={"phase": "instructions", "agree": True},
-                    headers=headers)  # fmt: skip
-        client.post("/api/session/phase", json={"phase": "task"}, headers=headers)
         services = client.app.state.services
         with services.sessions() as db:
             session = db.get(StudySession, entry["session_id"])
@@ -71,18 +64,7 @@ def main() -> None:
             rows += [
                 {"name": f"m{i}", "steps": ["base"] * 100, "meta": {}} for i in range(MACROS - 1)
             ]
-            db.add_all(
-                LibraryEntry(
-                    chain_id=session.chain_id,
-                    session_id=session.id,
-                    generation=1,
-                    system="dp",
-                    status="committed",
-                    entry=r,
-                    created_at=utcnow(),
-                )
-                for r in rows
-            )
+            db.add_all(committed_rows(session, rows, system="dp", generation=1))
             db.commit()
         views = []
         for _ in range(args.samples):

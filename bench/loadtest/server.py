@@ -16,6 +16,7 @@ from typing import Any
 import httpx
 import psutil
 
+from api_setup import committed_rows
 from loadtest.settings import ADMIN_TOKEN, NATPROG, PG_ADMIN, PG_URL
 from natprog.systems.examples import explosive_library
 
@@ -188,25 +189,14 @@ def seed_library(url: str, session_id: int, entries: list[dict[str, Any]]) -> No
     backend/tests/api seed theirs.
     """
     from natprog.db import make_engine, session_factory
-    from natprog.db.models import LibraryEntry, StudySession, utcnow
+    from natprog.db.models import StudySession
 
     engine = make_engine(url)
     try:
         with session_factory(engine)() as db:
             session = db.get(StudySession, session_id)
             assert session is not None
-            for entry in entries:
-                db.add(
-                    LibraryEntry(
-                        chain_id=session.chain_id,
-                        session_id=session.id,
-                        generation=0,
-                        system="np",
-                        status="committed",
-                        entry=entry,
-                        created_at=utcnow(),
-                    )
-                )
+            db.add_all(committed_rows(session, entries, system="np", generation=0))
             db.commit()
     finally:
         engine.dispose()
