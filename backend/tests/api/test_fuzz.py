@@ -11,10 +11,8 @@ operations behind it (the limits have tests of their own in test_limits.py).
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -22,6 +20,7 @@ import httpx
 import pytest
 
 from tests.dbs import backends, fresh_database
+from tests.live_server import LiveServer
 
 ADMIN_TOKEN = "fuzz-admin"
 CHECKS = "not_a_server_error,status_code_conformance"
@@ -31,58 +30,23 @@ BUDGET = {
     "postgres": {"none": 8, "admin": 15, "participant": 15},
 }
 IDENTITIES = ("none", "admin", "participant")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+NO_LIMITS = {
+    "NATPROG_ADMIN_FAILURES": "1000000",
+    "NATPROG_EVENT_BURST": "1000000",
+    "NATPROG_EVENT_BURST_BYTES": "1000000000",
+}
 
 
 @pytest.fixture(scope="module", params=backends())
 def live_server(request, tmp_path_factory) -> Iterator[tuple[str, str]]:
     tmp = tmp_path_factory.mktemp("fuzz")
     for url in fresh_database(request.param, tmp):
-        yield from _serve(url, tmp, request.param)
-
-
-def _serve(url: str, tmp: Path, kind: str) -> Iterator[tuple[str, str]]:
-    port = _free_port()
-    env = {
-        **os.environ,
-        "DATABASE_URL": url,
-        "NATPROG_DATA_DIR": str(tmp),
-        "NATPROG_EMBEDDINGS": "0",
-        "NATPROG_WORKERS": "1",
-        "NATPROG_ADMIN_TOKEN": ADMIN_TOKEN,
-        "NATPROG_ADMIN_FAILURES": "1000000",
-        "NATPROG_EVENT_BURST": "1000000",
-        "NATPROG_EVENT_BURST_BYTES": "1000000000",
-    }
-    log = (tmp / "server.log").open("w")
-    natprog = Path(sys.executable).with_name("natprog")
-    server = subprocess.Popen(
-        [str(natprog), "serve", "--migrate", "--port", str(port)],
-        stdout=log,
-        stderr=subprocess.STDOUT,
-        env=env,
-    )
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(f"{base}/api/health", timeout=2).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            assert server.poll() is None and time.monotonic() < deadline, "server did not start"
-            time.sleep(0.2)
-        yield kind, base
-    finally:
-        server.terminate()
-        server.wait(timeout=30)
-        log.close()
+        server = LiveServer(url, tmp, workers=1, admin_token=ADMIN_TOKEN, env=NO_LIMITS)
+        try:
+            server.start()
+            yield request.param, server.base
+        finally:
+            server.stop()
 
 
 def _participant_token(base: str) -> str:

@@ -19,9 +19,9 @@ import httpx
 import pytest
 
 from tests.api.test_participant import dp_program, seed_library
-from tests.concurrency.live_server import ADMIN_TOKEN, LiveServer
 from tests.dbs import backends, fresh_database
 from tests.libraries import explosive_library
+from tests.live_server import ADMIN_TOKEN, LiveServer
 
 ADMIN = {"Authorization": f"Bearer {ADMIN_TOKEN}"}
 

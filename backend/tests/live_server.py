@@ -1,6 +1,6 @@
-"""A real `natprog serve` process for the fault-injection tests: started, killed with
-SIGKILL (no shutdown code runs: as a power cut or the OOM killer), and started again on the
-same database."""
+"""A real `natprog serve` process, for the tests that need one (fault injection, fuzzing, the
+server's own log): started, stopped, or killed with SIGKILL (no shutdown code runs: as a
+power cut or the OOM killer) and started again on the same database."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from contextlib import suppress
 from pathlib import Path
 
@@ -27,35 +28,55 @@ def free_port() -> int:
 
 
 class LiveServer:
-    def __init__(self, url: str, workdir: Path, *, workers: int = 2) -> None:
+    """`natprog serve --migrate` on `url` with its data and logs in `workdir`.
+
+    `admin_token=None` leaves the server to make its own token (in `data_dir`); `env` adds
+    or overrides settings, `args` adds options to `natprog serve` (e.g. `--demo`)."""
+
+    def __init__(
+        self,
+        url: str,
+        workdir: Path,
+        *,
+        workers: int = 2,
+        admin_token: str | None = ADMIN_TOKEN,
+        env: dict[str, str] | None = None,
+        args: Sequence[str] = (),
+    ) -> None:
         self.url = url
         self.workdir = workdir
+        self.data_dir = workdir / "data"
         self.port = free_port()
         self.base = f"http://127.0.0.1:{self.port}"
+        self.args = list(args)
         self.env = {
             **os.environ,
             "DATABASE_URL": url,
-            "NATPROG_ADMIN_TOKEN": ADMIN_TOKEN,
             "NATPROG_WORKERS": str(workers),
             "NATPROG_EMBEDDINGS": "0",
             "NATPROG_PUBLIC_URL": self.base,
-            "NATPROG_DATA_DIR": str(workdir / "data"),
+            "NATPROG_DATA_DIR": str(self.data_dir),
+            **(env or {}),
         }
+        if admin_token is None:
+            self.env.pop("NATPROG_ADMIN_TOKEN", None)
+        else:
+            self.env["NATPROG_ADMIN_TOKEN"] = admin_token
         self.proc: subprocess.Popen[bytes] | None = None
         self.starts = 0
 
     def start(self, timeout: float = 60.0) -> None:
         self.starts += 1
-        log = (self.workdir / f"server-{self.starts}.log").open("wb")
         cmd = [str(NATPROG), "serve", "--migrate", "--host", "127.0.0.1", "--port", str(self.port)]
-        self.proc = subprocess.Popen(
-            cmd,
-            cwd=self.workdir,
-            env=self.env,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
+        with self.log_path.open("wb") as log:
+            self.proc = subprocess.Popen(
+                [*cmd, *self.args],
+                cwd=self.workdir,
+                env=self.env,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             assert self.proc.poll() is None, f"the server exited:\n{self.log()}"
@@ -65,9 +86,13 @@ class LiveServer:
             time.sleep(0.1)
         raise AssertionError(f"the server was not healthy after {timeout} s:\n{self.log()}")
 
+    @property
+    def log_path(self) -> Path:
+        """The output of the latest start."""
+        return self.workdir / f"server-{self.starts}.log"
+
     def log(self) -> str:
-        path = self.workdir / f"server-{self.starts}.log"
-        return "\n".join(path.read_text(errors="replace").splitlines()[-30:])
+        return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-30:])
 
     def workers(self) -> list[psutil.Process]:
         assert self.proc is not None
