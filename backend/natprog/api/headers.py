@@ -10,7 +10,9 @@ URLs carry Prolific IDs and the completion redirect leaves for prolific.com.
 
 from __future__ import annotations
 
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from starlette.types import Message, Receive, Scope, Send
+
+from natprog.api.http_middleware import HttpMiddleware
 
 APP_CSP = "; ".join(
     [
@@ -54,17 +56,11 @@ def csp_for(path: str) -> str:
     return DOCS_CSP if path in ("/docs", "/redoc") else APP_CSP
 
 
-class SecurityHeaders:
+class SecurityHeaders(HttpMiddleware):
     """ASGI middleware adding the headers to every HTTP answer that does not set its own.
     API answers also get `Cache-Control: no-store`: they hold tokens and personal data."""
 
-    def __init__(self, app: ASGIApp) -> None:
-        self.app = app
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
+    async def http(self, scope: Scope, receive: Receive, send: Send) -> None:
         path: str = scope["path"]
         extra = [*COMMON, (b"content-security-policy", csp_for(path).encode())]
         if path.startswith("/api/"):

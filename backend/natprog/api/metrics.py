@@ -32,9 +32,10 @@ from prometheus_client import (
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily
 from prometheus_client.registry import Collector
 from sqlalchemy import func, select
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from starlette.types import Message, Receive, Scope, Send
 
 from natprog.api.deps import require_admin
+from natprog.api.http_middleware import HttpMiddleware
 from natprog.db.models import PlannerJob, StudySession
 
 log = logging.getLogger(__name__)
@@ -48,17 +49,11 @@ REQUEST_SECONDS = Histogram(
 )
 
 
-class RequestMetrics:
+class RequestMetrics(HttpMiddleware):
     """ASGI middleware timing every HTTP request (a plain ASGI class: no per-request task or
     body buffering, unlike BaseHTTPMiddleware)."""
 
-    def __init__(self, app: ASGIApp) -> None:
-        self.app = app
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
+    async def http(self, scope: Scope, receive: Receive, send: Send) -> None:
         start = time.perf_counter()
         status = 500
 
