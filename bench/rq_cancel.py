@@ -42,8 +42,7 @@ from tests.jobs.rq_fixtures import (  # noqa: E402
 from common import machine_info, markdown_table  # noqa: E402
 from natprog.db import make_engine, session_factory  # noqa: E402
 from natprog.db.models import Event, PlannerJob  # noqa: E402
-
-FINAL = ("solved", "failed", "timeout", "cancelled", "error")
+from natprog.study.states import FINAL_JOB  # noqa: E402
 
 
 def pct(values: list[float], q: float) -> float:
@@ -76,7 +75,7 @@ def main() -> None:
                     time.sleep(random.uniform(0.2, 0.5))
                     t0 = time.monotonic()
                     p.post(f"/api/session/jobs/{job_id}/cancel")
-                    wait_status(url, job_id, FINAL, timeout=10)  # polls every 20 ms
+                    wait_status(url, job_id, FINAL_JOB, timeout=10)  # polls every 20 ms
                     client.append(time.monotonic() - t0)
                     with session_factory(engine)() as s:
                         job = s.get(PlannerJob, job_id)

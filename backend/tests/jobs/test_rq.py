@@ -17,6 +17,7 @@ from rq import Queue
 
 from natprog.jobs.rq_runner import QUEUE, connect
 from natprog.study import job_holders
+from natprog.study.states import FINAL_JOB
 from tests.jobs.conftest import long
 from tests.jobs.rq_fixtures import (
     Workers,
@@ -28,8 +29,6 @@ from tests.jobs.rq_fixtures import (
     rq_app,
     wait_status,
 )
-
-FINAL = ("solved", "failed", "timeout", "cancelled", "error")
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +76,7 @@ def test_cancel_reaches_the_worker_over_redis_fast(api, exp, pg_url) -> None:
         wait_status(pg_url, job_id, ("running",))
         t0 = time.monotonic()
         assert p.post(f"/api/session/jobs/{job_id}/cancel").status_code == 200
-        row = wait_status(pg_url, job_id, FINAL, timeout=5)
+        row = wait_status(pg_url, job_id, FINAL_JOB, timeout=5)
         latencies.append(time.monotonic() - t0)
         assert row.status == "cancelled" and row.error is None, (row.status, row.error)
     # Stopped by its own cancel flag, not by the hard stop 2 s later (which would set an
@@ -99,7 +98,7 @@ def test_cancel_while_queued_finishes_at_once(api, exp, pg_url, workers) -> None
     assert Queue(QUEUE, connection=connect(workers.queue_url)).count == 0
     for job_id in busy:
         p.post(f"/api/session/jobs/{job_id}/cancel")
-        assert wait_status(pg_url, job_id, FINAL, timeout=5).status == "cancelled"
+        assert wait_status(pg_url, job_id, FINAL_JOB, timeout=5).status == "cancelled"
 
 
 def test_a_search_that_ignores_its_cancel_is_stopped_hard(api, exp, pg_url, workers) -> None:
@@ -111,7 +110,7 @@ def test_a_search_that_ignores_its_cancel_is_stopped_hard(api, exp, pg_url, work
     wait_status(pg_url, job_id, ("running",))
     t0 = time.monotonic()
     p.post(f"/api/session/jobs/{job_id}/cancel")
-    row = wait_status(pg_url, job_id, FINAL, timeout=10)
+    row = wait_status(pg_url, job_id, FINAL_JOB, timeout=10)
     assert row.status == "cancelled" and "stopped it hard" in (row.error or ""), row.error
     assert time.monotonic() - t0 < 2.0 + 1.5
     workers.wait_for(2)  # the worker lives on (only its work horse was killed)
@@ -138,7 +137,7 @@ def test_a_worker_machine_lost_mid_search_is_an_error_within_10_s(
     os.kill(worker.pid, signal.SIGKILL)
     os.kill(horse, signal.SIGKILL)
     t0 = time.monotonic()
-    row = wait_status(pg_url, job_id, FINAL, timeout=12)
+    row = wait_status(pg_url, job_id, FINAL_JOB, timeout=12)
     assert time.monotonic() - t0 < 10.0
     assert row.status == "error" and row.error == job_holders.LOST
     again = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})
@@ -155,7 +154,7 @@ def test_a_killed_work_horse_is_an_error_at_once(api, exp, pg_url, workers) -> N
     wait_status(pg_url, job_id, ("running",))
     os.kill(_holder_pid(pg_url, job_id), signal.SIGKILL)
     t0 = time.monotonic()
-    row = wait_status(pg_url, job_id, FINAL, timeout=5)
+    row = wait_status(pg_url, job_id, FINAL_JOB, timeout=5)
     # Recorded by the worker that saw its horse die (not the sweep's "lost", 3 s or more).
     assert row.status == "error" and "worker crashed" in row.error, row.error
     assert time.monotonic() - t0 < 3.0
@@ -176,7 +175,7 @@ def test_an_api_restart_loses_no_job(pg_url, queue_url, workers, exp) -> None:
         runner.submit(long(waiting, timeout=1.0))
     # No API process now: the two searches time out and are recorded; the third runs.
     for job_id in [*running, waiting]:
-        assert wait_status(pg_url, job_id, FINAL, timeout=15).status == "timeout"
+        assert wait_status(pg_url, job_id, FINAL_JOB, timeout=15).status == "timeout"
     with rq_app(pg_url, queue_url) as second:
         again = in_task(second, exp)
         sent = again.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})

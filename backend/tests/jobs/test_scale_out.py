@@ -26,6 +26,7 @@ from natprog.db import make_engine, session_factory
 from natprog.db.models import StudySession
 from natprog.jobs.rq_runner import RqRunner
 from natprog.study import job_holders
+from natprog.study.states import FINAL_JOB
 from tests.concurrency.conftest import overlap
 from tests.deploy.test_observability import sample
 from tests.jobs.conftest import long
@@ -33,7 +34,6 @@ from tests.jobs.rq_fixtures import BACKEND, Workers, queued_row, redis_db, wait_
 from tests.jobs.test_orphans import orphan
 
 ADMIN = {"Authorization": "Bearer admin-secret"}
-FINAL = ("solved", "failed", "timeout", "cancelled", "error")
 
 
 def free_port() -> int:
@@ -183,7 +183,7 @@ def test_a_cancel_sent_to_the_other_api_process_stops_the_search(
     h = {"Authorization": f"Bearer {entry['token']}"}
     r = cluster[1].client.post(f"/api/session/jobs/{job_id}/cancel", headers=h)
     assert r.status_code == 200, r.text
-    assert wait_status(pg_url, job_id, FINAL, timeout=5).status == "cancelled"
+    assert wait_status(pg_url, job_id, FINAL_JOB, timeout=5).status == "cancelled"
     assert time.monotonic() - t0 < 1.0
 
 
@@ -203,7 +203,7 @@ def test_one_api_process_killed_loses_nothing(cluster, env, pg_url) -> None:
     )
     assert sent.status_code == 202, sent.text
     first.kill()
-    job = wait_status(pg_url, sent.json()["id"], FINAL, timeout=30)
+    job = wait_status(pg_url, sent.json()["id"], FINAL_JOB, timeout=30)
     assert job.status == "solved"
     after = second.client.get("/api/session", headers=h).json()
     assert after["phase"] == "task" and after["task_ends_at"] == before["task_ends_at"]
@@ -212,12 +212,12 @@ def test_one_api_process_killed_loses_nothing(cluster, env, pg_url) -> None:
     other = enter(second, exp, "orphaned")
     start_task(second, other["token"])
     lost = orphan(pg_url, other["session_id"])
-    assert wait_status(pg_url, lost, FINAL, timeout=10).error == job_holders.LOST
+    assert wait_status(pg_url, lost, FINAL_JOB, timeout=10).error == job_holders.LOST
     again = second.client.post(
         "/api/session/jobs", json={"goal": "wood_stick", "hint": "sticks"}, headers=h
     )
     assert again.status_code == 202, again.text
-    assert wait_status(pg_url, again.json()["id"], FINAL, timeout=30).status in (
+    assert wait_status(pg_url, again.json()["id"], FINAL_JOB, timeout=30).status in (
         "solved",
         "failed",
     )
