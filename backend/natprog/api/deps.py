@@ -81,11 +81,24 @@ async def get_caller(
     401 whatever its body), in a read transaction of its own that ends at once; the write
     checks it again under the lock."""
     token = _bearer(authorization)
-    await services.read(lambda db: sessions.by_token(db, token))
+    await services.read(lambda db: sessions.check_token(db, token))
     return Caller(services, token)
 
 
 CallerDep = Annotated[Caller, Depends(get_caller)]
+
+
+async def get_reader(
+    services: ServicesDep, authorization: Annotated[str | None, Header()] = None
+) -> Caller:
+    """For routes with neither body nor parameters that only read: their read checks the
+    token itself (`sessions.by_token`, the same 401s), so a check in a transaction and
+    thread-pool call of its own first would only repeat it (0.5–0.9 ms of server CPU,
+    bench/RESULTS.md §11)."""
+    return Caller(services, _bearer(authorization))
+
+
+ReaderDep = Annotated[Caller, Depends(get_reader)]
 
 
 def require_admin(

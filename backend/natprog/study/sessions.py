@@ -60,6 +60,15 @@ def by_token(db: Session, token: str | None) -> StudySession:
     return session
 
 
+def check_token(db: Session, token: str | None) -> None:
+    """As `by_token`, without loading the session: a request's early token check reads one
+    column, not the whole row with its JSON state."""
+    if not token:
+        raise Unauthorized("missing participant token")
+    if db.scalar(select(StudySession.id).where(StudySession.token == token)) is None:
+        raise Unauthorized("unknown participant token")
+
+
 def lock(db: Session, token: str | None) -> StudySession:
     """The caller's session, read afresh under a row lock in `db`'s write transaction.
 

@@ -15,7 +15,7 @@ from fastapi import APIRouter, status
 from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
-from natprog.api.deps import CallerDep, ServicesDep
+from natprog.api.deps import CallerDep, ReaderDep, ServicesDep
 from natprog.api.ratelimit import LimitsDep
 from natprog.api.responses.common import PARTICIPANT_AUTH, Ok, errors
 from natprog.api.responses.participant import (
@@ -103,7 +103,7 @@ async def enter(experiment_id: str, body: EnterBody, services: ServicesDep) -> d
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def get_session(caller: CallerDep) -> dict[str, Any]:
+async def get_session(caller: ReaderDep) -> dict[str, Any]:
     return await caller.read(sessions.view)
 
 
