@@ -88,6 +88,21 @@ class Participant:
         raise AssertionError(f"job {job_id} still running after {timeout} s")
 
 
+def launch_experiment(
+    client: Any, body: dict[str, Any], batches: int, admin: dict[str, str] = ADMIN
+) -> str:
+    """Create an experiment of `body` and launch it with `batches`; its id. `client` is a
+    TestClient or an httpx.Client with a base_url (a live server)."""
+    response = client.post("/api/admin/experiments", json=body, headers=admin)
+    assert response.status_code == 201, response.text
+    experiment_id = response.json()["id"]
+    launched = client.post(
+        f"/api/admin/experiments/{experiment_id}/launch", json={"batches": batches}, headers=admin
+    )
+    assert launched.status_code == 200, launched.text
+    return experiment_id
+
+
 @pytest.fixture
 def experiment(client) -> Callable[..., str]:
     def make(batches: int = 1, **config: Any) -> str:
@@ -98,16 +113,7 @@ def experiment(client) -> Callable[..., str]:
             "proposer": "naive",
             **config,
         }
-        response = client.post("/api/admin/experiments", json=body, headers=ADMIN)
-        assert response.status_code == 201, response.text
-        experiment_id = response.json()["id"]
-        launched = client.post(
-            f"/api/admin/experiments/{experiment_id}/launch",
-            json={"batches": batches},
-            headers=ADMIN,
-        )
-        assert launched.status_code == 200, launched.text
-        return experiment_id
+        return launch_experiment(client, body, batches)
 
     return make
 

@@ -18,6 +18,7 @@ from datetime import datetime
 import httpx
 import pytest
 
+from tests.api.conftest import launch_experiment
 from tests.api.test_participant import dp_program, seed_library
 from tests.dbs import backends, fresh_database
 from tests.libraries import explosive_library
@@ -40,14 +41,8 @@ def live(request, tmp_path) -> Iterator[LiveServer]:
 
 def _experiment(server: LiveServer, **config) -> str:
     body = {"name": "faults", "generations": 2, "proposer": "naive", **config}
-    r = httpx.post(f"{server.base}/api/admin/experiments", json=body, headers=ADMIN)
-    assert r.status_code == 201, r.text
-    exp = r.json()["id"]
-    r = httpx.post(
-        f"{server.base}/api/admin/experiments/{exp}/launch", json={"batches": 1}, headers=ADMIN
-    )
-    assert r.status_code == 200, r.text
-    return exp
+    with httpx.Client(base_url=server.base) as client:
+        return launch_experiment(client, body, batches=1, admin=ADMIN)
 
 
 class Browser:

@@ -28,7 +28,7 @@ from natprog.api.main import create_app
 from natprog.db import make_engine, session_factory
 from natprog.db.models import PlannerJob, utcnow
 from natprog.jobs.rq_runner import HOLDER, QUEUE
-from tests.api.conftest import ADMIN, Participant, make_settings
+from tests.api.conftest import Participant, launch_experiment, make_settings
 from tests.dbs import fresh_database, postgres_reachable
 from tests.jobs.job_rows import insert_job
 
@@ -101,14 +101,7 @@ def rq_app(database_url: str, queue_url: str) -> TestClient:
 
 def launch(client: TestClient, **config) -> str:
     body = {"name": "rq", "conditions": ["np"], "generations": 3, "proposer": "naive", **config}
-    response = client.post("/api/admin/experiments", json=body, headers=ADMIN)
-    assert response.status_code == 201, response.text
-    exp = response.json()["id"]
-    launched = client.post(
-        f"/api/admin/experiments/{exp}/launch", json={"batches": 4}, headers=ADMIN
-    )
-    assert launched.status_code == 200, launched.text
-    return exp
+    return launch_experiment(client, body, batches=4)
 
 
 def in_task(client: TestClient, exp: str, pid: str | None = None) -> Participant:

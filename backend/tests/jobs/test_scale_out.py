@@ -27,6 +27,7 @@ from natprog.db.models import StudySession
 from natprog.jobs.rq_runner import RqRunner
 from natprog.study import job_holders
 from natprog.study.states import FINAL_JOB
+from tests.api.conftest import launch_experiment
 from tests.concurrency.conftest import overlap
 from tests.deploy.test_observability import sample
 from tests.jobs.conftest import long
@@ -115,14 +116,7 @@ def cluster(env, pg_url, queue_url) -> Iterator[list[Api]]:
 
 def launch(api: Api, batches: int) -> str:
     body = {"name": "scale", "conditions": ["np"], "generations": 2, "proposer": "naive"}
-    r = api.client.post("/api/admin/experiments", json=body, headers=ADMIN)
-    assert r.status_code == 201, r.text
-    exp = r.json()["id"]
-    r = api.client.post(
-        f"/api/admin/experiments/{exp}/launch", json={"batches": batches}, headers=ADMIN
-    )
-    assert r.status_code == 200, r.text
-    return exp
+    return launch_experiment(api.client, body, batches, admin=ADMIN)
 
 
 def enter(api: Api, exp: str, pid: str) -> dict:
