@@ -12,6 +12,7 @@ import io
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from alembic import command
 from alembic.config import Config
@@ -71,6 +72,22 @@ class Study:
         return {*P1, *P2, P3[0]}
 
 
+def planner_job(session: StudySession, job_id: str, **fields: Any) -> PlannerJob:
+    """A job row of the session: an NP search for wood_plank with the naive proposer, not
+    cancelled, created now, unless `fields` say otherwise."""
+    values: dict[str, Any] = {
+        "goal": "wood_plank",
+        "system": "np",
+        "proposer": "naive",
+        "cancel_requested": False,
+        "created_at": utcnow(),
+        **fields,
+    }
+    return PlannerJob(
+        id=job_id, experiment_id=session.experiment_id, session_id=session.id, **values
+    )
+
+
 def _session(db: Session, token: str | None) -> StudySession:
     assert token is not None
     return sessions.by_token(db, token)
@@ -127,16 +144,11 @@ def populate(url: str) -> Study:
         sessions.record_ui_event(db, s2, "filter_library", {"text": "plank"})
         now = utcnow()
         db.add(
-            PlannerJob(
-                id="job0000000000001",
-                experiment_id=experiment.id,
-                session_id=s2.id,
+            planner_job(
+                s2,
+                "job0000000000001",
                 status="failed",
-                goal="wood_plank",
                 hint="planks from wood",
-                system="np",
-                proposer="naive",
-                cancel_requested=False,
                 result={"actions": [], "reason": "no plan"},
                 created_at=now,
                 started_at=now,

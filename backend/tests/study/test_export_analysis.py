@@ -16,7 +16,7 @@ from sqlalchemy.orm import Session
 from natprog.db.models import Experiment, PlannerJob, StudySession, utcnow
 from natprog.study import events, sessions
 from natprog.study.export import export_zip
-from tests.study.study_db import BONUS_PER_GOAL, P1, P2, REPO, Study, csv_rows, unzip
+from tests.study.study_db import BONUS_PER_GOAL, P1, P2, REPO, Study, csv_rows, planner_job, unzip
 
 SECRET = "server-secret"
 
@@ -39,15 +39,11 @@ def test_planner_jobs_are_listed_in_the_order_they_were_submitted(db, study) -> 
     ids = ["zz00000000000003", "aa00000000000001", "mm00000000000002"]
     for i, job_id in enumerate(ids):
         db.add(
-            PlannerJob(
-                id=job_id,
-                experiment_id=study.experiment_id,
-                session_id=s2.id,
+            planner_job(
+                s2,
+                job_id,
                 status="cancelled",
-                goal="wood_plank",
                 hint="order test",
-                system="np",
-                proposer="naive",
                 cancel_requested=True,
                 created_at=start + timedelta(seconds=i),
             )

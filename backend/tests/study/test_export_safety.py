@@ -11,11 +11,11 @@ import math
 from sqlalchemy import text
 from sqlalchemy.orm import Session
 
-from natprog.db.models import Participant, PlannerJob, StudySession, utcnow
+from natprog.db.models import Participant, StudySession, utcnow
 from natprog.study import events
 from natprog.study.export import export_zip
 from natprog.study.export_cells import clean_json, neutralise, text_cell
-from tests.study.study_db import P2, Study, csv_rows, unzip
+from tests.study.study_db import P2, Study, csv_rows, planner_job, unzip
 
 SECRET = "server-secret"
 # JSON texts an older server (or SQLite's tolerance) may have stored in a JSON column.
@@ -86,20 +86,7 @@ def test_cells_starting_with_a_formula_character_are_neutralised(db, study) -> N
     s2 = db.query(StudySession).join(Participant).filter(Participant.prolific_pid == P2[0]).one()
     now = utcnow()
     for i, formula in enumerate(FORMULAS):
-        db.add(
-            PlannerJob(
-                id=f"formula{i:09d}",
-                experiment_id=study.experiment_id,
-                session_id=s2.id,
-                status="failed",
-                goal="wood_plank",
-                hint=formula,
-                system="np",
-                proposer="naive",
-                cancel_requested=False,
-                created_at=now,
-            )
-        )
+        db.add(planner_job(s2, f"formula{i:09d}", status="failed", hint=formula, created_at=now))
     participant = db.query(Participant).filter_by(prolific_pid=P2[0]).one()
     participant.study_id = "-" + participant.study_id[1:]
     s2.questionnaire = {"comments": "=1+2", "difficulty": 3}
