@@ -55,13 +55,12 @@ MAX_WORKSPACE_BYTES = 200_000
     "/api/experiments/{experiment_id}/public", response_model=PublicInfo, responses=errors(404, 422)
 )
 async def public_info(experiment_id: str, services: ServicesDep) -> dict[str, Any]:
-    """What the entry page may show before a participant has a session.
-
-    Read through `services.read` (one thread-pool call that opens, uses and closes the
-    session), not a yield dependency: FastAPI closes those in another thread-pool call, so
-    under a burst (200 entries at once) every connection was held by a request waiting for a
-    thread to close it while every thread waited for a connection — 503s after the pool's
-    30 s timeout."""
+    """What the entry page may show before a participant has a session."""
+    # Read through `services.read` (one thread-pool call that opens, uses and closes the
+    # session), not a yield dependency: FastAPI closes those in another thread-pool call, so
+    # under a burst (200 entries at once) every connection was held by a request waiting for a
+    # thread to close it while every thread waited for a connection: 503s after the pool's
+    # 30 s timeout. (A comment, not the docstring: the docstring is the OpenAPI description.)
     experiment = await services.read(lambda db: experiments.get(db, experiment_id))
     config = experiments.config_of(experiment)
     return {
