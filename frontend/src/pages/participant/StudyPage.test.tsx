@@ -1,21 +1,10 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
-import { fireEvent, render, screen, waitFor } from '@testing-library/react';
-import { MemoryRouter, Route, Routes } from 'react-router';
-import { StudyPage, linkParams } from './StudyPage';
+import { fireEvent, screen, waitFor } from '@testing-library/react';
+import { LINK, renderAt } from '../../test/renderStudyPage';
+import { linkParams } from './StudyPage';
 import { fakeFetch, sessionView } from '../../test/fakeApi';
 import { tokenKey } from './session';
 
-function renderAt(path: string) {
-  return render(
-    <MemoryRouter initialEntries={[path]}>
-      <Routes>
-        <Route path="/study/:experimentId" element={<StudyPage />} />
-      </Routes>
-    </MemoryRouter>,
-  );
-}
-
-const LINK = '/study/exp1?PROLIFIC_PID=pid1&STUDY_ID=st&SESSION_ID=se';
 
 describe('entry from a Prolific link', () => {
   beforeEach(() => localStorage.clear());

@@ -3,23 +3,11 @@
 // code, and a pilot preview link.
 import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
 import { fireEvent, render, screen, waitFor } from '@testing-library/react';
-import { MemoryRouter, Route, Routes } from 'react-router';
-import { StudyPage } from './StudyPage';
+import { LINK, renderAt } from '../../test/renderStudyPage';
 import { ComprehensionCheck } from './ComprehensionCheck';
 import { fakeFetch, sessionView } from '../../test/fakeApi';
 import type { SessionView } from '../../client';
 
-function renderAt(path: string) {
-  return render(
-    <MemoryRouter initialEntries={[path]}>
-      <Routes>
-        <Route path="/study/:experimentId" element={<StudyPage />} />
-      </Routes>
-    </MemoryRouter>,
-  );
-}
-
-const LINK = '/study/exp1?PROLIFIC_PID=pid1&STUDY_ID=st&SESSION_ID=se';
 const ENTERED = { json: { status: 'session', message: '', token: 'tok', session_id: 1, resumed: false } };
 
 function withSession(view: () => SessionView, more: Record<string, Parameters<typeof fakeFetch>[0][string]> = {}) {

@@ -37,6 +37,26 @@ export function StudySetupSection({ experiment, hasBatches, onChanged }: Props) 
 
 type Flow = ReturnType<typeof flowAdminApi>;
 type Guard = (err: unknown) => string;
+type Message = { tone: 'ok' | 'error'; text: string } | null;
+
+/** One form's submit: busy while it runs, then its success text or the guarded error. */
+function useSubmit(guard: Guard, onChanged: () => void) {
+  const [message, setMessage] = useState<Message>(null);
+  const [busy, setBusy] = useState(false);
+  const submit = async (work: () => Promise<string>) => {
+    setBusy(true);
+    setMessage(null);
+    try {
+      setMessage({ tone: 'ok', text: await work() });
+      onChanged();
+    } catch (err) {
+      setMessage({ tone: 'error', text: guard(err) });
+    } finally {
+      setBusy(false);
+    }
+  };
+  return { message, setMessage, busy, submit };
+}
 
 function LinkLine({ flow, experimentId, guard }: { flow: Flow; experimentId: string; guard: Guard }) {
   const [link, setLink] = useState<Schemas['ParticipantLink'] | null>(null);
@@ -121,23 +141,14 @@ function BatchLine({ flow, experiment, guard, onChanged }: { flow: Flow; experim
   const [chosen, setChosen] = useState<Condition[]>(all);
   const [n, setN] = useState('1');
   const [keepDraft, setKeepDraft] = useState(true);
-  const [message, setMessage] = useState<{ tone: 'ok' | 'error'; text: string } | null>(null);
-  const [busy, setBusy] = useState(false);
+  const { message, busy, submit } = useSubmit(guard, onChanged);
   if (experiment.status === 'finished') return null;
   const draft = experiment.status === 'draft';
-  const add = async () => {
-    setBusy(true);
-    setMessage(null);
-    try {
+  const add = () =>
+    submit(async () => {
       const r = await flow.launch(experiment.id, Number(n), chosen.length === all.length ? null : chosen, !(draft && keepDraft));
-      setMessage({ tone: 'ok', text: `Added batch${r.batches.length === 1 ? '' : 'es'} ${r.batches.join(', ')} (${chosen.map((c) => c.toUpperCase()).join('/')}); the experiment is ${r.status}.` });
-      onChanged();
-    } catch (err) {
-      setMessage({ tone: 'error', text: guard(err) });
-    } finally {
-      setBusy(false);
-    }
-  };
+      return `Added batch${r.batches.length === 1 ? '' : 'es'} ${r.batches.join(', ')} (${chosen.map((c) => c.toUpperCase()).join('/')}); the experiment is ${r.status}.`;
+    });
   return (
     <div className="control-line" data-testid="batch-line">
       <span className="control-label">Add batches</span>
@@ -191,8 +202,7 @@ function ConfigEditor({ flow, experiment, guard, onChanged }: { flow: Flow; expe
   const stored = experiment.config as Config;
   const [draft, setDraft] = useState<Config>(stored);
   const [comprehension, setComprehension] = useState(() => JSON.stringify(stored.comprehension, null, 2));
-  const [message, setMessage] = useState<{ tone: 'ok' | 'error'; text: string } | null>(null);
-  const [busy, setBusy] = useState(false);
+  const { message, setMessage, busy, submit } = useSubmit(guard, onChanged);
   const set = (key: keyof Config, value: unknown) => setDraft((d) => ({ ...d, [key]: value }));
   const save = async () => {
     let questions: Config['comprehension'];
@@ -202,17 +212,10 @@ function ConfigEditor({ flow, experiment, guard, onChanged }: { flow: Flow; expe
       setMessage({ tone: 'error', text: 'The comprehension questions are not valid JSON.' });
       return;
     }
-    setBusy(true);
-    setMessage(null);
-    try {
+    await submit(async () => {
       await flow.updateConfig(experiment.id, { ...draft, comprehension: questions });
-      setMessage({ tone: 'ok', text: 'Saved.' });
-      onChanged();
-    } catch (err) {
-      setMessage({ tone: 'error', text: guard(err) });
-    } finally {
-      setBusy(false);
-    }
+      return 'Saved.';
+    });
   };
   return (
     <details className="config-editor" data-testid="config-editor">
