@@ -15,15 +15,19 @@ What runs, per database:
 - an experiment with conditions dp, ds, np and ceil(n / 3) batches, so every participant gets
   a slot; participants arrive over the first few seconds, read the consent and instructions
   pages, start the task, and then until their time is up (every session lasts as long, so
-  the ends are as staggered as the arrivals): poll GET /api/session about every
-  second (more than the participant app, which reloads the session only after a change),
-  send a heartbeat every 20 s (as the app does), save their workspace every ~8 s (when the
-  server has that endpoint), open the recipe book now and then, and
+  the ends are as staggered as the arrivals): behave as the participant app does — it
+  reads GET /api/session once when it loads and then only after a search ends or when the
+  page becomes visible again (a look at another tab every 1-3 minutes), since every other
+  answer carries the view; a heartbeat every 20 s; a pause in editing every 6-10 s, with the
+  workspace saved 1 s after it and a workspace_change event 3 s after it (when the server
+  has that endpoint); the recipe book opened now and then; and
   - dp: run programs — valid ones (a 3-action item, a whole goal from raw materials, a macro
     they taught), programs that fail when run (craft with empty slots, a wrong recipe) and
     ones that do not parse (an unknown item: 422, expected);
   - ds/np: submit a search for an item of their recipe book (a 3-action item whose inputs are
-    raw; sometimes a harder 6–9-action one), poll it every 250 ms until it is final, and
+    raw; sometimes a harder 6–9-action one), poll it until it is final (at the job view's
+    `poll_after_ms` when it gives one, as the app does; else every 250 ms), read the session
+    again, and
     sometimes cancel it 0–100 ms after submitting (these searches take milliseconds, so such
     cancels mostly find the job finished or still queued);
 - a few "cancel probes" among the n participants, in a second experiment (np, r = 0, so every

@@ -4,8 +4,9 @@ planner workers on Postgres and Redis (issue 11).
 Why: a study that fills in minutes brings 50–200 people at once. The targets: no errors,
 p95 under 100 ms for every endpoint that does not wait for the planner, cancel p99 under
 100 ms. The participants are load_api.py's (bench/loadtest/participant.py): they behave as
-the participant app does — its state polling, its 20 s heartbeat (frontend SessionApp.tsx),
-workspace saves, DP programs, DS/NP searches polled every 250 ms, cancels, and cancel probes
+the participant app does — a session read only when the app makes one, its 20 s heartbeat
+(frontend SessionApp.tsx), workspace saves and change events, DP programs, DS/NP searches
+polled as the app polls them (the job view's poll_after_ms), cancels, and cancel probes
 on searches that really run (see load_api.py's docstring for the details).
 
 What differs from load_api.py: the server is `natprog serve --processes 2` (two uvicorn

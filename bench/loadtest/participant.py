@@ -15,9 +15,11 @@ from loadtest.metrics import CancelSample, JobSample, Metrics
 from loadtest.server import seed_library
 from loadtest.settings import (
     ARRIVAL_SPREAD,
+    AWAY,
     CANCEL_DELAY,
     CANCEL_POLL,
     CANCEL_SHARE,
+    CHANGE_LOG_DELAY,
     FINAL,
     HEARTBEAT,
     HTTP_TIMEOUT,
@@ -25,8 +27,9 @@ from loadtest.settings import (
     JOB_WAIT_CAP,
     PROBE_CANCEL_DELAY,
     PROBE_GOALS,
-    STATE_POLL,
+    SAVE_DELAY,
     THINK,
+    VISIBILITY,
     WORKSPACE_SAVE,
 )
 from natprog.craftlite import RAW
@@ -172,11 +175,11 @@ class Participant:
             self.goals = [g["item"] for g in state["goals"]]
             self.workspace_rev = state.get("workspace_rev") or 0
             background = [
-                asyncio.create_task(self.poll_state()),
                 asyncio.create_task(self.heartbeats()),
+                asyncio.create_task(self.other_tabs()),
             ]
             if self.run.workspace:
-                background.append(asyncio.create_task(self.save_workspace()))
+                background.append(asyncio.create_task(self.edit_workspace()))
             try:
                 if self.probe:
                     await self.probe_loop()
@@ -233,9 +236,16 @@ class Participant:
             self.m.finished += 1
 
     # -- what the page does in the background -----------------------------------------------
-    async def poll_state(self) -> None:
+    # The app reads the session once when it loads, and then only after a search ends, when
+    # the page becomes visible again, or on a conflict: every other answer carries the view.
+    async def other_tabs(self) -> None:
         while self.time_left() > 0:
-            await asyncio.sleep(self.rng.uniform(*STATE_POLL))
+            await self.think(*VISIBILITY)
+            if self.time_left() <= 0:
+                break
+            await self.ui_event("page_hidden")
+            await self.think(*AWAY)
+            await self.ui_event("page_visible")
             await self.call("GET", "/api/session")
 
     async def heartbeats(self) -> None:
@@ -244,14 +254,22 @@ class Participant:
             await self.call("POST", "/api/session/heartbeat")
             await asyncio.sleep(HEARTBEAT)
 
-    async def save_workspace(self) -> None:
+    async def edit_workspace(self) -> None:
+        """Edits with a pause every few seconds: the save, then the batched change event."""
         while self.time_left() > 0:
-            await asyncio.sleep(self.rng.uniform(*WORKSPACE_SAVE))
-            blocks = [{"type": "action", "id": f"b{i}"} for i in range(self.rng.randint(1, 30))]
+            await asyncio.sleep(self.rng.uniform(*WORKSPACE_SAVE) - SAVE_DELAY)
+            await asyncio.sleep(SAVE_DELAY)
+            n = self.rng.randint(1, 30)
+            blocks = [{"type": "action", "id": f"b{i}"} for i in range(n)]
             body = {"workspace": {"blocks": blocks}, "base_rev": self.workspace_rev}
             r = await self.call("PUT", "/api/session/workspace", body=body)
             if r is not None:
                 self.workspace_rev = int(r.json()["workspace_rev"])
+            await asyncio.sleep(CHANGE_LOG_DELAY - SAVE_DELAY)
+            payload = {"create": {"action": 1}, "delete": 0, "change": 1, "move": 2, "blocks": n}
+            await self.call(
+                "POST", "/api/session/events", body={"kind": "workspace_change", "payload": payload}
+            )
 
     async def ui_event(self, kind: str) -> None:
         await self.call("POST", "/api/session/events", body={"kind": kind, "payload": {}})
@@ -386,6 +404,7 @@ class Participant:
         )
         if job["status"] == "error":
             self.m.error("GET /api/session/jobs/{id}", "job error", str(job.get("error")))
+        await self.call("GET", "/api/session")  # the app reads the session after each search
 
     async def wait(self, path: str, interval: float) -> dict[str, Any] | None:
         """Poll a job until it is final; None (and an error) if it is not within the cap."""
@@ -394,7 +413,10 @@ class Participant:
             r = await self.call("GET", "/api/session/jobs/{id}", path)
             if r is not None and r.json()["status"] in FINAL:
                 return r.json()
-            await asyncio.sleep(interval)
+            # As the app: the server's advice when it gives one (not for the cancel polls).
+            advice = r.json().get("poll_after_ms") if r is not None else None
+            wait = advice / 1000 if isinstance(advice, int | float) and interval == JOB_POLL else 0
+            await asyncio.sleep(wait or interval)
         self.m.error("GET /api/session/jobs/{id}", "not final", f"{path} not final in time")
         return None
 

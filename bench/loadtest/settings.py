@@ -19,11 +19,19 @@ FINAL = frozenset({"solved", "failed", "timeout", "cancelled", "error"})
 
 # Think times and intervals, in seconds: what a person and the participant app would do.
 ARRIVAL_SPREAD = 5.0  # participants arrive uniformly over this much time at the start
-STATE_POLL = (0.8, 1.2)
 HEARTBEAT = 20.0  # as the participant app (frontend SessionApp.tsx, HEARTBEAT_MS)
+# A pause in editing every 6-10 s: the app saves the workspace 1 s after the last change
+# (useWorkspaceSaver.ts SAVE_DELAY_MS) and logs one workspace_change event 3 s after it
+# (useChangeLog.ts CHANGE_LOG_DELAY_MS).
 WORKSPACE_SAVE = (6.0, 10.0)
+SAVE_DELAY = 1.0
+CHANGE_LOG_DELAY = 3.0
+# Now and then the participant looks at another tab: page_hidden, page_visible, and the app
+# reads the session again (SessionApp.tsx onVisibility).
+VISIBILITY = (60.0, 180.0)
+AWAY = (2.0, 10.0)
 THINK = (2.0, 6.0)
-JOB_POLL = 0.25
+JOB_POLL = 0.25  # useSearchJob.ts POLL_MS: used when the job view gives no poll_after_ms
 CANCEL_POLL = 0.01
 CANCEL_SHARE = 0.2  # regular ds/np participants cancel this share of their searches
 CANCEL_DELAY = (0.0, 0.1)
