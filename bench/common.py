@@ -18,6 +18,7 @@ import math
 import os
 import platform
 import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -365,7 +366,8 @@ def print_table(title: str, headers: Sequence[str], rows: Iterable[Row]) -> None
         table.add_column(h)
     for row in rows:
         table.add_row(*(str(c) for c in row))
-    Console().print(table)
+    # Not a terminal (a log file, CI): wide enough for route templates, not rich's 80 columns.
+    Console(width=None if sys.stdout.isatty() else 160).print(table)
 
 
 def markdown_table(headers: Sequence[str], rows: Iterable[Row]) -> str:
