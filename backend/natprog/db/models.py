@@ -234,6 +234,8 @@ class PlannerJob(Base):
     """A DS/NP search: its state lives here so any API process can answer a poll."""
 
     __tablename__ = "planner_jobs"
+    # A queued job's place in the queue (search_jobs.view): one COUNT read from this index.
+    __table_args__ = (Index("ix_planner_jobs_queue", "status", "created_at", "id"),)
 
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
     experiment_id: Mapped[str] = mapped_column(ForeignKey("experiments.id"), index=True)

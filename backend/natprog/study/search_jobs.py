@@ -13,8 +13,8 @@ from collections.abc import Callable, Mapping
 from datetime import timedelta
 from typing import Any
 
-from sqlalchemy import select
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy import ColumnElement, case, func, or_, select
+from sqlalchemy.orm import Session, aliased, object_session, sessionmaker
 
 from natprog.craftlite import ExecutionError, State, parse_action, require_craftable, run
 from natprog.db.models import PlannerJob, StudySession, utcnow
@@ -136,7 +136,82 @@ def _job(db: Session, session: StudySession, job_id: str) -> PlannerJob:
     return job
 
 
+# When the app should poll a job again (`poll_after_ms` in its view). The job poll is most of
+# the API's requests under load, and the searches that wait in the queue are most of the
+# polls (issue 11's load, 200 participants on 2 workers: up to 120 queued, 2 running), so:
+# - running: every 250 ms. The participant watches its clock, a plan found is carried out as
+#   soon as it is seen, and only as many searches run as there are workers.
+# - queued: 500 ms for the next one in line, 250 ms more per search ahead of it, at most 2 s.
+#   A queued search can start only once every search ahead of it has started, each needing a
+#   worker to come free; the later it is in line the less a late look costs (at most 2 s
+#   before the participant sees it start, and its position is refreshed as often). By this
+#   schedule 120 queued searches poll ~63 times a second, not 480 as at 250 ms.
+# - being cancelled: every 250 ms, for the participant who waits for it to stop.
+# - final: null (nothing more will change).
+RUNNING_POLL_MS = 250
+QUEUED_POLL_MS = 500
+QUEUED_POLL_STEP_MS = 250
+MAX_POLL_MS = 2000
+
+
+def poll_after_ms(status: JobStatus, queue_position: int | None, cancelling: bool) -> int | None:
+    """The server's advice on when to poll a job again, in ms (see above); None once final."""
+    if status in FINAL:
+        return None
+    if status != JobStatus.QUEUED or queue_position is None or cancelling:
+        return RUNNING_POLL_MS
+    return min(MAX_POLL_MS, QUEUED_POLL_MS + QUEUED_POLL_STEP_MS * queue_position)
+
+
+def _ahead_of(job_created_at: Any, job_id: Any) -> ColumnElement[int]:
+    """Queued jobs submitted before the one given (by submission time, then id for a tie).
+
+    One queue serves every experiment (the RQ queue, or the single server's local pool),
+    so every queued job counts. Counted from ix_planner_jobs_queue alone.
+    """
+    ahead = aliased(PlannerJob)
+    return (
+        select(func.count())
+        .select_from(ahead)
+        .where(
+            ahead.status == JobStatus.QUEUED,
+            ahead.created_at <= job_created_at,
+            or_(ahead.created_at < job_created_at, ahead.id < job_id),
+        )
+        .scalar_subquery()
+    )
+
+
+def queue_position(db: Session, job: PlannerJob) -> int | None:
+    """How many queued jobs were submitted before `job`; None unless it is queued."""
+    if job.status != JobStatus.QUEUED:
+        return None
+    return db.scalar(select(_ahead_of(job.created_at, job.id)))
+
+
+def _read(db: Session, session: StudySession, job_id: str) -> tuple[PlannerJob, int | None]:
+    """The job and its place in the queue in one statement (the job poll is the most
+    frequent request): the count runs only while the job is queued."""
+    position = case(
+        (PlannerJob.status == JobStatus.QUEUED, _ahead_of(PlannerJob.created_at, PlannerJob.id)),
+        else_=None,
+    )
+    row = db.execute(select(PlannerJob, position).where(PlannerJob.id == job_id)).one_or_none()
+    if row is None or row[0].session_id != session.id:
+        raise NotFound(f"no job {job_id!r} in this session")
+    return row[0], row[1]
+
+
 def view(job: PlannerJob) -> dict[str, Any]:
+    """The job as the app sees it, its place in the queue counted in the job's own database
+    session when it is queued (after a submit or a cancel)."""
+    db = object_session(job)
+    return _view(job, queue_position(db, job) if db is not None else None)
+
+
+def _view(job: PlannerJob, position: int | None) -> dict[str, Any]:
+    if job.status != JobStatus.QUEUED:
+        position = None
     end = job.finished_at or utcnow()
     data: dict[str, Any] = {
         "id": job.id,
@@ -148,6 +223,8 @@ def view(job: PlannerJob) -> dict[str, Any]:
         if job.started_at is None
         else round((job.started_at - job.created_at).total_seconds(), 3),
         "cancel_requested": job.cancel_requested,
+        "queue_position": position,
+        "poll_after_ms": poll_after_ms(job.status, position, job.cancel_requested),
     }
     if job.status in FINAL:
         data["result"] = job.result
@@ -156,7 +233,7 @@ def view(job: PlannerJob) -> dict[str, Any]:
 
 
 def get(db: Session, session: StudySession, job_id: str) -> dict[str, Any]:
-    return view(_job(db, session, job_id))
+    return _view(*_read(db, session, job_id))
 
 
 def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -> dict[str, Any]:

@@ -1651,6 +1651,16 @@ export interface components {
             /** Id */
             id: string;
             /**
+             * Poll After Ms
+             * @description When to poll again, in ms: 250 while running (or being cancelled); while queued 500 + 250 per search ahead, at most 2000. Null once final.
+             */
+            poll_after_ms: number | null;
+            /**
+             * Queue Position
+             * @description While queued: how many queued searches were submitted before this one (0: it starts next). Null otherwise.
+             */
+            queue_position: number | null;
+            /**
              * Queued Seconds
              * @description Seconds it waited for a worker.
              */

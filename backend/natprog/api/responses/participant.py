@@ -216,6 +216,16 @@ class JobView(ResponseModel):
     elapsed: float = Field(description="Seconds since submission (until it finished).")
     queued_seconds: float | None = Field(description="Seconds it waited for a worker.")
     cancel_requested: bool
+    queue_position: int | None = Field(
+        default=None,
+        description="While queued: how many queued searches were submitted before this one "
+        "(0: it starts next). Null otherwise.",
+    )
+    poll_after_ms: int | None = Field(
+        default=None,
+        description="When to poll again, in ms: 250 while running (or being cancelled); while "
+        "queued 500 + 250 per search ahead, at most 2000. Null once final.",
+    )
     result: PlanResultView | None = Field(default=None, description="Once final.")
     error: str | None = Field(default=None, description="Once final: why, for errors.")
 
