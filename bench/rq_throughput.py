@@ -10,9 +10,8 @@ with 2 workers; this measures the overhead alone, with nothing else running.
 N quick jobs (bread with a taught DS library, tests/jobs/conftest.py `quick`) are queued at
 once through the API's RQ runner and run by `natprog worker --processes 2` (nice 10) on a
 fresh Postgres database and Redis database 12. Reported: the wall time until every job is
-final, jobs per second, the workers' CPU time (worker processes and their work horses, from
-psutil, sampled every 20 ms so that short-lived horses are counted) per job, and submit →
-final turnaround percentiles.
+final, jobs per second, the workers' CPU time per job (psutil: each worker process's own time
+and that of the horses it reaped, read before and after), and submit → final turnaround.
 
 Run: .venv/bin/python bench/rq_throughput.py [--n 200]
 """
@@ -23,7 +22,6 @@ import argparse
 import statistics
 import sys
 import tempfile
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -37,7 +35,8 @@ from redis import Redis  # noqa: E402
 from sqlalchemy import select  # noqa: E402
 from tests.dbs import fresh_database  # noqa: E402
 from tests.jobs.conftest import quick  # noqa: E402
-from tests.jobs.rq_fixtures import REDIS_HOST, Workers, in_task, launch, queued_row, rq_app  # noqa: E402
+from tests.jobs.job_rows import insert_job  # noqa: E402
+from tests.jobs.rq_fixtures import REDIS_HOST, Workers, in_task, launch, rq_app  # noqa: E402
 
 from common import machine_info, markdown_table  # noqa: E402
 from natprog.craftlite import RAW  # noqa: E402
@@ -47,33 +46,18 @@ from natprog.study.sessions import config_for, context_for  # noqa: E402
 from natprog.study.states import FINAL_JOB  # noqa: E402
 
 
-class CpuSampler:
-    """CPU time of a process tree, children that come and go included (their last reading)."""
-
-    def __init__(self, pid: int) -> None:
-        self.root = psutil.Process(pid)
-        self.seen: dict[int, float] = {}
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self.run, daemon=True)
-
-    def read(self) -> None:
+def tree_cpu(pid: int) -> float:
+    """CPU seconds of a process tree: each live process's own time and that of the children
+    it has reaped (the work horses a worker forks and waits for, however short-lived)."""
+    root = psutil.Process(pid)
+    total = 0.0
+    for p in [root, *root.children(recursive=True)]:
         try:
-            family = [self.root, *self.root.children(recursive=True)]
+            t = p.cpu_times()
         except psutil.Error:
-            return
-        for p in family:
-            try:
-                t = p.cpu_times()
-                self.seen[p.pid] = t.user + t.system
-            except psutil.Error:
-                pass
-
-    def run(self) -> None:
-        while not self.stop.wait(0.02):
-            self.read()
-
-    def total(self) -> float:
-        return sum(self.seen.values())
+            continue
+        total += t.user + t.system + t.children_user + t.children_system
+    return total
 
 
 def bench_queue(number: int = 12) -> Iterator[str]:
@@ -128,13 +112,15 @@ def main() -> None:
                 jobs = []
                 for i in range(args.n):
                     session_id, changes = asks[i % len(asks)]
-                    jobs.append(quick(queued_row(url, session_id), **changes))
+                    # Held by this API process, as search_jobs.submit does, so that its
+                    # heartbeat keeps the queued jobs alive however long they wait.
+                    job_id = insert_job(
+                        url, session_id, status="queued", owner=runner.holder, heartbeat_at=None
+                    )
+                    jobs.append(quick(job_id, **changes))
                 ids = [j.job_id for j in jobs]
                 time.sleep(1.0)
-                sampler = CpuSampler(workers.proc.pid)
-                sampler.read()
-                before = sampler.total()
-                sampler.thread.start()
+                before = tree_cpu(workers.proc.pid)
                 t0 = time.monotonic()
                 for job in jobs:
                     runner.submit(job)
@@ -149,10 +135,8 @@ def main() -> None:
                         raise SystemExit("jobs not final after 300 s")
                     time.sleep(0.05)
                 wall = time.monotonic() - t0
-                sampler.stop.set()
-                sampler.thread.join()
-                sampler.read()
-                cpu = sampler.total() - before
+                time.sleep(0.5)  # the last horses reaped by their workers
+                cpu = tree_cpu(workers.proc.pid) - before
                 statuses = [r.status for r in rows]
                 errors = {r.error for r in rows if r.error}
                 turnaround = [(r.finished_at - r.created_at).total_seconds() for r in rows]
