@@ -1,7 +1,7 @@
 import { describe, expect, it } from 'vitest';
 import { render, screen } from '@testing-library/react';
 import type { JobView } from '../../../client';
-import { JobPanel, elapsedText } from './JobPanel';
+import { JobPanel, elapsedText, queueText } from './JobPanel';
 
 const view = (over: Partial<JobView> = {}): JobView => ({
   id: 'j1',
@@ -11,6 +11,8 @@ const view = (over: Partial<JobView> = {}): JobView => ({
   elapsed: 3.2,
   cancel_requested: false,
   queued_seconds: null,
+  queue_position: null,
+  poll_after_ms: null,
   error: null,
   result: null,
   ...over,
@@ -21,6 +23,21 @@ describe('the search panel', () => {
     render(<JobPanel job={{ view: view(), readAt: Date.now() }} elapsed={3.24} limit={30} outcome={null} onDismiss={() => {}} />);
     expect(screen.getByTestId('job-elapsed')).toHaveTextContent('3.2 s of 30 s');
     expect(screen.getByTestId('job-status')).toHaveTextContent('Searching…');
+  });
+
+  it('says how many searches are ahead while the search waits in the queue, then its time', () => {
+    const { rerender } = render(<JobPanel job={{ view: view({ status: 'queued', queue_position: 3, elapsed: 12 }), readAt: Date.now() }} elapsed={0} limit={30} outcome={null} onDismiss={() => {}} />);
+    expect(screen.getByTestId('job-queue')).toHaveTextContent('Waiting for the planner — 3 searches ahead of yours');
+    expect(screen.queryByTestId('job-elapsed')).toBeNull();
+    rerender(<JobPanel job={{ view: view({ elapsed: 13.2, queued_seconds: 12 }), readAt: Date.now() }} elapsed={1.2} limit={30} outcome={null} onDismiss={() => {}} />);
+    expect(screen.queryByTestId('job-queue')).toBeNull();
+    expect(screen.getByTestId('job-elapsed')).toHaveTextContent('1.2 s of 30 s');
+  });
+
+  it('words the place in the queue', () => {
+    expect(queueText(1)).toBe('Waiting for the planner — 1 search ahead of yours');
+    expect(queueText(0)).toBe('Waiting for the planner — yours is next');
+    expect(queueText(null)).toBe('Waiting for the planner…');
   });
 
   it('shows the time taken once final, and never more than the limit while running', () => {

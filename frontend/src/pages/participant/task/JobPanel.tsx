@@ -1,4 +1,5 @@
-// A DS/NP search: its status, the elapsed time against the limit, and its result.
+// A DS/NP search: its status, its place in the queue while it waits for a planner worker,
+// then the time it has searched against the limit, and its result.
 import { ItemIcon } from '../../../components/ItemIcon';
 import { PlanView } from '../../../components/PlanView';
 import { itemLabel } from '../../../craft/items';
@@ -7,7 +8,7 @@ import { plural, type Outcome } from './feedback';
 import { isFinal, type TrackedJob } from './useSearchJob';
 
 const STATUS_TEXT: Record<string, string> = {
-  queued: 'Waiting to start…',
+  queued: 'In line',
   running: 'Searching…',
   solved: 'Plan found',
   failed: 'No plan found',
@@ -15,6 +16,13 @@ const STATUS_TEXT: Record<string, string> = {
   cancelled: 'Cancelled',
   error: 'Something went wrong',
 };
+
+/** While queued: "Waiting for the planner — 3 searches ahead of yours" (or that it is next). */
+export function queueText(position: number | null | undefined): string {
+  if (position == null) return 'Waiting for the planner…';
+  if (position <= 0) return 'Waiting for the planner — yours is next';
+  return `Waiting for the planner — ${position} ${position === 1 ? 'search' : 'searches'} ahead of yours`;
+}
 
 /** "3.2 s of 30 s" while running; the time taken once final. */
 export function elapsedText(elapsed: number, final: boolean, limit: number | null | undefined): string {
@@ -52,9 +60,15 @@ export function JobPanel({
             <ItemIcon item={v.goal} size={22} alt="" /> {itemLabel(v.goal)}
             {v.hint && <span className="muted"> — “{v.hint}”</span>}
           </span>
-          <span className="job-elapsed" data-testid="job-elapsed" title={limit ? `A search stops after ${Math.round(limit)} s` : undefined}>
-            {elapsedText(elapsed, final, limit)}
-          </span>
+          {v.status === 'queued' ? (
+            <span className="job-elapsed" data-testid="job-queue" title="Searches run one after another on the planner's workers">
+              {queueText(v.queue_position)}
+            </span>
+          ) : (
+            <span className="job-elapsed" data-testid="job-elapsed" title={limit ? `A search stops after ${Math.round(limit)} s` : undefined}>
+              {elapsedText(elapsed, final, limit)}
+            </span>
+          )}
           {v.cancel_requested && !final && <span className="muted small">cancelling…</span>}
         </div>
         {final && v.status === 'solved' && v.result && (

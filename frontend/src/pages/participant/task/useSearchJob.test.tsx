@@ -2,7 +2,7 @@ import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
 import { act, renderHook } from '@testing-library/react';
 import type { ReactNode } from 'react';
 import { QueryProvider } from '../../../api/query';
-import { useElapsed, useSearchJob, POLL_MS } from './useSearchJob';
+import { pollInterval, useElapsed, useSearchJob, POLL_MS } from './useSearchJob';
 import type { JobView } from '../../../client';
 import { ApiError } from '../../../api/http';
 
@@ -14,6 +14,8 @@ const job = (over: Partial<JobView> = {}): JobView => ({
   elapsed: 0,
   cancel_requested: false,
   queued_seconds: null,
+  queue_position: null,
+  poll_after_ms: null,
   error: null,
   result: null,
   ...over,
@@ -103,6 +105,80 @@ describe('following a search job', () => {
     expect(onError).toHaveBeenCalledTimes(1);
     expect((onError.mock.calls[0][0] as ApiError).status).toBe(404);
     expect(result.current.job).toBeNull();
+  });
+
+  it('polls when the server advises: slower while queued, later in line, then every 250 ms while running', async () => {
+    const solved = job({ status: 'solved', elapsed: 3.5, queued_seconds: 2, result: { status: 'solved', actions: ['input wood'], tree: null, stats: {} } });
+    const views = [job({ queue_position: 1, poll_after_ms: 750 }), job({ status: 'running', elapsed: 2.1, queued_seconds: 2, poll_after_ms: 250 }), solved];
+    const getJob = vi.fn(async () => views.shift()!);
+    const { result } = renderHook(() => useSearchJob({ api: { getJob, cancelJob: vi.fn() }, onFinal: vi.fn(), onError: vi.fn() }), { wrapper });
+    const at = async (ms: number) =>
+      act(async () => {
+        await vi.advanceTimersByTimeAsync(ms);
+      });
+    act(() => result.current.track(job({ queue_position: 2, poll_after_ms: 1000 })));
+    // Polls at 1000 ms (the submit's advice), 1750 (+750), 2000 (+250, running).
+    await at(980);
+    expect(getJob).toHaveBeenCalledTimes(0); // not at POLL_MS
+    await at(40); // 1020
+    expect(getJob).toHaveBeenCalledTimes(1);
+    expect(result.current.job?.view.queue_position).toBe(1);
+    await at(700); // 1720
+    expect(getJob).toHaveBeenCalledTimes(1);
+    await at(60); // 1780
+    expect(getJob).toHaveBeenCalledTimes(2);
+    expect(result.current.job?.view.status).toBe('running');
+    await at(190); // 1970
+    expect(getJob).toHaveBeenCalledTimes(2);
+    await at(60); // 2030
+    await flush();
+    expect(getJob).toHaveBeenCalledTimes(3);
+    expect(result.current.job?.view.status).toBe('solved');
+    await at(POLL_MS * 8);
+    expect(getJob).toHaveBeenCalledTimes(3);
+  });
+
+  it('falls back to POLL_MS, and keeps bad advice within bounds', () => {
+    expect(pollInterval(job())).toBe(POLL_MS);
+    expect(pollInterval(undefined)).toBe(POLL_MS);
+    expect(pollInterval(job({ poll_after_ms: 0 }))).toBe(POLL_MS);
+    expect(pollInterval(job({ poll_after_ms: 1750 }))).toBe(1750);
+    expect(pollInterval(job({ poll_after_ms: 5 }))).toBe(100);
+    expect(pollInterval(job({ poll_after_ms: 600_000 }))).toBe(5000);
+  });
+
+  it('cancels a search that is still waiting in the queue', async () => {
+    const getJob = vi.fn(async () => job({ queue_position: 30, poll_after_ms: 2000 }));
+    const cancelJob = vi.fn(async () => job({ status: 'cancelled', cancel_requested: true }));
+    const onFinal = vi.fn();
+    const { result } = renderHook(() => useSearchJob({ api: { getJob, cancelJob }, onFinal, onError: vi.fn() }), { wrapper });
+    act(() => result.current.track(job({ queue_position: 30, poll_after_ms: 2000 })));
+    expect(result.current.running).toBe(true); // the Cancel button is shown while queued
+    await act(async () => {
+      await result.current.cancel();
+    });
+    await flush();
+    expect(cancelJob).toHaveBeenCalledWith('j1');
+    expect(result.current.job?.view.status).toBe('cancelled');
+    expect(result.current.running).toBe(false);
+    expect(onFinal).toHaveBeenCalledTimes(1);
+    await act(async () => {
+      await vi.advanceTimersByTimeAsync(5000);
+    });
+    expect(getJob).not.toHaveBeenCalled();
+  });
+
+  it('counts the search time from its start, not its submission, and 0 while queued', () => {
+    const { result: jobs } = renderHook(() => useSearchJob({ api: { getJob: vi.fn(() => new Promise<JobView>(() => {})), cancelJob: vi.fn() }, onFinal: vi.fn(), onError: vi.fn() }), { wrapper });
+    act(() => jobs.current.track(job({ queue_position: 4, poll_after_ms: 1500, elapsed: 40 })));
+    const { result, rerender } = renderHook(() => useElapsed(jobs.current.job));
+    expect(result.current).toBe(0);
+    act(() => jobs.current.track(job({ status: 'running', elapsed: 43.2, queued_seconds: 40 })));
+    rerender();
+    expect(result.current).toBeCloseTo(3.2, 1); // waited 40 s in line, searched 3.2 s
+    act(() => vi.advanceTimersByTime(1000));
+    rerender();
+    expect(result.current).toBeCloseTo(4.2, 1);
   });
 
   it('ticks the elapsed time locally between polls', () => {

@@ -1,6 +1,8 @@
-// A DS/NP search job, followed live through TanStack Query: polled every ~250 ms until it is
-// final, retried with a growing delay while the network hiccups (a 401/404 ends it: the job
-// or the session is gone), and cancellable. Elapsed time ticks locally between polls.
+// A DS/NP search job, followed live through TanStack Query: polled when the server advises
+// (`poll_after_ms`: 250 ms while it runs, 0.5–2 s while it waits in the queue, longer the later
+// in line; POLL_MS if a view has no advice) until it is final, retried with a growing delay
+// while the network hiccups (a 401/404 ends it: the job or the session is gone), and
+// cancellable. Elapsed time ticks locally between polls.
 import { useQuery, useQueryClient } from '@tanstack/react-query';
 import { useCallback, useEffect, useRef, useState } from 'react';
 import { ApiError } from '../../../api/http';
@@ -8,12 +10,22 @@ import type { ParticipantApi } from '../../../api/participant';
 import { FINAL_JOB_STATUSES, type JobView } from '../../../client';
 import { useLatest } from '../../../hooks/useLatest';
 
+/** The poll interval when the server gives no advice (a view without `poll_after_ms`). */
 export const POLL_MS = 250;
 /** The longest wait between polls while the server cannot be reached. */
 export const MAX_POLL_MS = 2000;
+/** Bounds on the server's advice, so that a bad value neither floods nor freezes the poll. */
+const ADVICE_MS = { min: 100, max: 5000 };
 
 export function isFinal(job: Pick<JobView, 'status'> | null | undefined): boolean {
   return !!job && FINAL_JOB_STATUSES.includes(job.status);
+}
+
+/** When to poll `job` again: the server's advice, else POLL_MS. */
+export function pollInterval(job: Pick<JobView, 'poll_after_ms'> | null | undefined): number {
+  const advice = job?.poll_after_ms;
+  if (typeof advice !== 'number' || !Number.isFinite(advice) || advice <= 0) return POLL_MS;
+  return Math.min(ADVICE_MS.max, Math.max(ADVICE_MS.min, advice));
 }
 
 export interface TrackedJob {
@@ -49,9 +61,10 @@ export function useSearchJob({ api, onFinal, onError }: Options) {
     enabled: !!tracked,
     initialData: tracked?.first,
     initialDataUpdatedAt: tracked?.at,
-    // The first read is the view `track` was given; poll from there until final.
+    // The first read is the view `track` was given; poll from there until final, as often as
+    // the last view read advises (TanStack re-arms the timer when the interval changes).
     staleTime: POLL_MS,
-    refetchInterval: (q) => (isFinal(q.state.data) || gone(q.state.error) ? false : POLL_MS),
+    refetchInterval: (q) => (isFinal(q.state.data) || gone(q.state.error) ? false : pollInterval(q.state.data)),
     refetchIntervalInBackground: true,
     refetchOnWindowFocus: false,
     retry: (_failures, err) => !gone(err),
@@ -108,16 +121,21 @@ export function useSearchJob({ api, onFinal, onError }: Options) {
   return { job, running, cancelling: isCancelling, track, cancel, dismiss };
 }
 
-/** Elapsed seconds of a job, ticking locally while it runs. */
+/**
+ * Seconds a job has been searching, ticking locally while it runs: from its start, not its
+ * submission (the time it waited in the queue is not the search's: its limit counts from the
+ * start). 0 while it waits in the queue.
+ */
 export function useElapsed(job: TrackedJob | null): number {
   const [now, setNow] = useState(() => Date.now());
-  const live = !!job && !isFinal(job.view);
+  const live = !!job && job.view.status === 'running';
   useEffect(() => {
     if (!live) return;
     const t = setInterval(() => setNow(Date.now()), 100);
     return () => clearInterval(t);
   }, [live]);
-  if (!job) return 0;
-  if (!live) return job.view.elapsed;
-  return job.view.elapsed + Math.max(0, (now - job.readAt) / 1000);
+  if (!job || job.view.status === 'queued') return 0;
+  const searched = Math.max(0, job.view.elapsed - (job.view.queued_seconds ?? 0));
+  if (!live) return searched;
+  return searched + Math.max(0, (now - job.readAt) / 1000);
 }

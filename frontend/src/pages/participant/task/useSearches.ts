@@ -54,7 +54,7 @@ export function useSearches({ tools, api, session, refresh, log, show }: Options
     if (resumed.current || !session.job || session.mode === 'dp') return;
     resumed.current = true;
     before.current = { inventory: session.inventory, built: builtGoals(session.goals) };
-    track({ id: session.job.id, status: session.job.status, goal: session.job.goal, hint: '', elapsed: 0, cancel_requested: false, queued_seconds: null, error: null, result: null });
+    track({ id: session.job.id, status: session.job.status, goal: session.job.goal, hint: '', elapsed: 0, cancel_requested: false, queued_seconds: null, queue_position: null, poll_after_ms: null, error: null, result: null });
   }, [session, track]);
 
   const submit = async (goal: string, hint: string) => {
