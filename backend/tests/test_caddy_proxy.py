@@ -1,0 +1,133 @@
+"""The Caddyfile's proxy in front of scaled API replicas, run for real with the installed caddy:
+a replica that is down costs a request one short retry, not a failure or a 250 ms wait.
+
+The replicas come from Docker's DNS (`dynamic a app 8000`), which is not here: the tests put
+two local addresses in its place (`dynamic multi`), one of them with nothing listening — a
+replica whose process died while its container still answers DNS. Everything else is the
+Caddyfile's own `natprog` snippet.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import socket
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from pathlib import Path
+
+import httpx
+import pytest
+
+CADDYFILE = Path(__file__).resolve().parents[2] / "Caddyfile"
+CADDY = shutil.which("caddy")
+pytestmark = pytest.mark.skipif(CADDY is None, reason="caddy is installed by `make test`")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Ok(BaseHTTPRequestHandler):
+    def do_GET(self) -> None:
+        self.send_response(200)
+        self.send_header("Content-Length", "2")
+        self.end_headers()
+        self.wfile.write(b"ok")
+
+    def log_message(self, *args: object) -> None:
+        pass
+
+
+def snippet(replicas: list[int]) -> str:
+    """The Caddyfile's natprog snippet with `replicas` (local ports) for Docker's DNS."""
+    text = CADDYFILE.read_text()
+    text = text[: text.index("http://localhost")]
+    found = re.search(r"dynamic a app 8000 \{[^}]*\}", text)
+    assert found, "the Caddyfile no longer discovers the app replicas with `dynamic a app 8000`"
+    sources = "".join(f"\t\t\ta 127.0.0.1 {port}\n" for port in replicas)
+    return text.replace(found.group(0), "dynamic multi {\n" + sources + "\t\t}")
+
+
+@pytest.fixture
+def proxy(tmp_path) -> Iterator[tuple[str, list[int]]]:
+    """Caddy with the snippet in front of one live replica and one dead one: (url, ports)."""
+    live = ThreadingHTTPServer(("127.0.0.1", 0), Ok)
+    threading.Thread(target=live.serve_forever, daemon=True).start()
+    replicas = [int(live.server_address[1]), free_port()]  # the second: nothing listens
+    port = free_port()
+    config = tmp_path / "Caddyfile"
+    config.write_text(
+        "{\n\tadmin off\n\tauto_https off\n}\n"
+        + snippet(replicas)
+        + f"http://127.0.0.1:{port} {{\n\timport natprog\n}}\n"
+    )
+    assert CADDY is not None
+    caddy = subprocess.Popen(
+        [CADDY, "run", "--config", str(config), "--adapter", "caddyfile"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 15
+        while True:
+            try:
+                httpx.get(url, timeout=1)
+                break
+            except httpx.TransportError:
+                assert time.monotonic() < deadline, "caddy did not start"
+                time.sleep(0.1)
+        yield url, replicas
+    finally:
+        caddy.terminate()
+        caddy.wait(timeout=10)
+        live.shutdown()
+
+
+def test_a_dead_replica_costs_a_short_retry_not_an_error(proxy) -> None:
+    url, _ = proxy
+    times, codes = [], []
+    with httpx.Client(timeout=10) as client:
+        for _ in range(60):
+            t0 = time.monotonic()
+            codes.append(client.get(f"{url}/api/session").status_code)
+            times.append(time.monotonic() - t0)
+    assert codes == [200] * 60
+    times.sort()
+    # Caddy's default retry interval made each request that met the dead replica 250 ms late.
+    assert times[int(0.95 * len(times))] < 0.15, times[-5:]
+
+
+def test_the_proxy_keeps_passive_checks_and_a_short_dial_timeout() -> None:
+    assert CADDY is not None
+    out = subprocess.run(
+        [CADDY, "adapt", "--config", str(CADDYFILE), "--adapter", "caddyfile"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    config = json.loads(out.stdout)
+    proxies = [
+        handler
+        for server in config["apps"]["http"]["servers"].values()
+        for route in server["routes"]
+        for sub in route["handle"]
+        for inner in sub.get("routes", [])
+        for handler in inner["handle"]
+        if handler.get("handler") == "reverse_proxy"
+    ]
+    assert proxies
+    second = 1_000_000_000  # Caddy's JSON durations are in ns
+    for handler in proxies:
+        assert handler["dynamic_upstreams"]["refresh"] <= second
+        assert handler["health_checks"]["passive"]["fail_duration"] >= 5 * second
+        assert handler["transport"]["dial_timeout"] <= second
+        assert handler["load_balancing"]["try_interval"] <= 0.1 * second
