@@ -21,25 +21,40 @@ from natprog.db.models import PlannerJob, StudySession, utcnow
 from natprog.study import events
 from natprog.study.states import ACTIVE_JOB, JobStatus
 
-# A holder beats every HEARTBEAT seconds; one silent for STALE seconds is presumed dead. With
-# the sweep also every HEARTBEAT seconds, a dead holder's jobs end within STALE + 2 HEARTBEAT
-# (7 s: issue 8 asks for 10). STALE leaves room for a loaded machine (3 s failed queued
-# searches at load 18 on 2 cores).
-HEARTBEAT = 1.0
+# A holder beats every HEARTBEAT seconds; one silent for STALE seconds is presumed dead. The
+# sweep also runs every HEARTBEAT seconds, so a dead API process's jobs end within STALE + 2
+# HEARTBEAT (6 s: issue 8 asks for 10). STALE leaves room for a loaded machine (3 s failed
+# queued searches at load 18 on 2 cores: the API's beat shares its process with requests).
+HEARTBEAT = 0.5
 STALE = 5.0
-# A work horse runs at a lower CPU priority (NATPROG_WORKER_NICE): on a saturated machine its
-# heartbeat lags by seconds (measured: jobs failed as lost at load 36 on 2 cores with 3 s), so
-# its jobs get longer before they are presumed lost. A horse that dies is reported at once by
-# its worker (RQ sees it exit); only a worker machine lost whole waits for this limit.
-STALE_WORKER = 8.0
+# An RQ worker's jobs are kept alive by the worker's own main process, not by the work horse:
+# it is idle while its horse searches, runs at nice 0 (only the horse is niced) and shares no
+# GIL with the search, so its beat (every WORKER_BEAT s) does not lag with the search's CPU
+# priority. Measured at 4-8 CPU burners on 2 cores (bench/RESULTS.md §14): its heartbeat's age
+# stays under 1 s, where the horse's (nice 10) reached 4 s. A worker killed outright, its
+# horse with it (the horse dies with its worker: PR_SET_PDEATHSIG), or a machine gone silent
+# then ends as an error within STALE_WORKER + HEARTBEAT (+ the sweep's own run) of its last
+# beat: under 5 s of the kill, as issue 11 asks. A horse that dies alone is reported at once
+# by its worker, which sees it exit.
+WORKER_BEAT = 0.5
+STALE_WORKER = 3.0
+# How often a searching horse looks in the database for a cancel Redis could not deliver, or
+# for its job having been ended without it (then it stops searching).
+HORSE_CHECK = 1.0
 QUEUED = "rq:queued"  # jobs waiting in the Redis queue: kept alive by the API processes
 
 
 def stale_limit(owner: str | None, stale: float) -> float:
-    """How long `owner` may stay silent: longer for an RQ work horse."""
-    if owner is not None and owner.startswith("rq:") and owner != QUEUED:
-        return max(stale, STALE_WORKER)
+    """How long `owner` may stay silent: `stale` for an API process or the queue,
+    STALE_WORKER for an RQ worker."""
+    if is_worker(owner):
+        return STALE_WORKER
     return stale
+
+
+def is_worker(owner: str | None) -> bool:
+    """An RQ worker holds the job (not the API processes' "rq:queued")."""
+    return owner is not None and owner.startswith("rq:") and owner != QUEUED
 
 
 LOST = "the search was lost: the process running it stopped"
@@ -91,20 +106,34 @@ def claim(db: Session, job_id: str, owner: str) -> bool:
     return bool(won)
 
 
-def beat_and_check(db: Session, job_id: str, owner: str) -> bool | None:
-    """A running worker's heartbeat on its job: True if a cancel was asked for (the fallback
-    when Redis cannot deliver it), None if the job is no longer this worker's."""
+def keep_alive(db: Session, job_id: str) -> bool:
+    """An RQ worker's heartbeat on the job its horse runs (from the worker's main process,
+    which knows the job but not the owner name its horse claimed it under). False once the
+    job is finished: a job failed as lost is never brought back."""
     n = _rowcount(
         db.execute(
             update(PlannerJob)
-            .where(PlannerJob.id == job_id, PlannerJob.owner == owner)
-            .where(PlannerJob.status.in_(ACTIVE_JOB))
+            .where(PlannerJob.id == job_id, PlannerJob.status.in_(ACTIVE_JOB))
             .values(heartbeat_at=utcnow())
         )
     )
-    cancel = db.scalar(select(PlannerJob.cancel_requested).where(PlannerJob.id == job_id))
     db.commit()
-    return bool(cancel) if n else None
+    return bool(n)
+
+
+def check(db: Session, job_id: str, owner: str) -> bool | None:
+    """A searching horse's look at its job: True if a cancel was asked for (the fallback when
+    Redis cannot deliver it), None if the job is no longer this horse's (failed as lost,
+    say). Reads only: the heartbeat is the worker's (`keep_alive`)."""
+    row = db.execute(
+        select(PlannerJob.owner, PlannerJob.status, PlannerJob.cancel_requested).where(
+            PlannerJob.id == job_id
+        )
+    ).one_or_none()
+    db.rollback()
+    if row is None or row.owner != owner or row.status not in ACTIVE_JOB:
+        return None
+    return bool(row.cancel_requested)
 
 
 def is_orphan(job: PlannerJob, stale: float, now: datetime | None = None) -> bool:
@@ -146,8 +175,8 @@ def finish(
 
 def fail_orphans(db: Session, stale: float) -> int:
     """Fail every unfinished job whose holder has been silent too long (`stale` seconds;
-    an RQ work horse: `stale_limit`)."""
-    cutoff = utcnow() - timedelta(seconds=stale)
+    an RQ worker: STALE_WORKER)."""
+    cutoff = utcnow() - timedelta(seconds=min(stale, STALE_WORKER))
     candidates = list(
         db.scalars(
             select(PlannerJob).where(

@@ -1,7 +1,7 @@
 """Real Redis, real `natprog worker` processes and the real app with the RQ runner.
 
-Redis is the one at 127.0.0.1:6379; these tests use its databases 1–4 (the scale-out tests'
-share) and flush the one they use. Workers are `natprog worker` subprocesses with the test's
+Redis is the one at 127.0.0.1:6379; these tests use its databases 1–3 and 5 (4 and 6 are the
+benchmarks') and flush the one they use. Workers are `natprog worker` subprocesses with the test's
 DATABASE_URL and NATPROG_QUEUE_URL, killed (with their work horses) afterwards.
 """
 
@@ -37,7 +37,7 @@ REDIS_HOST = "redis://127.0.0.1:6379"
 
 
 def redis_db(number: int) -> Iterator[str]:
-    assert 1 <= number <= 4, "the scale-out tests own Redis databases 1-4"
+    assert number in (1, 2, 3, 5), "the tests own Redis databases 1-3 and 5 (bench: 4, 6)"
     url = f"{REDIS_HOST}/{number}"
     r = Redis.from_url(url)
     r.flushdb()

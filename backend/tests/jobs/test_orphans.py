@@ -20,8 +20,9 @@ from tests.jobs.job_rows import insert_job
 DEAD = "api:elsewhere:4242:dead00"
 
 
-def orphan(database_url: str, session_id: int, silent_for: float = 1.0) -> str:
-    """A running job of a process killed `silent_for` seconds ago (its last heartbeat)."""
+def orphan(database_url: str, session_id: int, silent_for: float = 1.0, owner: str = DEAD) -> str:
+    """A running job of a process (`owner`) killed `silent_for` seconds ago (its last
+    heartbeat)."""
     silent_since = utcnow() - timedelta(seconds=silent_for)
     return insert_job(
         database_url,
@@ -29,7 +30,7 @@ def orphan(database_url: str, session_id: int, silent_for: float = 1.0) -> str:
         status="running",
         created_at=silent_since,
         started_at=silent_since,
-        owner=DEAD,
+        owner=owner,
         heartbeat_at=silent_since,
     )
 
@@ -79,3 +80,26 @@ def test_a_live_processs_jobs_are_kept_alive(server, database_url, experiment, p
     assert p.get(f"/api/session/jobs/{job_id}").json()["status"] == "running"
     assert p.post(f"/api/session/jobs/{job_id}/cancel").status_code == 200
     assert p.wait_job(job_id)["status"] == "cancelled"
+
+
+def test_an_rq_workers_job_fails_after_its_shorter_limit(
+    database_url, experiment, participant
+) -> None:
+    """A worker's job is failed once its heartbeat is 3 s old (STALE_WORKER), so that a worker
+    killed mid-search is an error within 5 s (issue 11); an API process's job keeps STALE
+    (5 s). The sweep runs every HEARTBEAT."""
+    p = participant(experiment(), "worker-orphan")
+    p.start_task()
+    worker_job = orphan(
+        database_url,
+        p.entry["session_id"],
+        silent_for=3.2,
+        owner="rq:0123456789ab:elsewhere:4242:dead00",
+    )
+    api_job = orphan(database_url, p.entry["session_id"], silent_for=0.5)
+    t0 = time.monotonic()
+    while p.get(f"/api/session/jobs/{worker_job}").json()["status"] == "running":
+        assert time.monotonic() - t0 < 2.0, "the worker's job was not failed at its limit"
+        time.sleep(0.05)
+    assert p.get(f"/api/session/jobs/{worker_job}").json()["error"] == job_holders.LOST
+    assert p.get(f"/api/session/jobs/{api_job}").json()["status"] == "running"

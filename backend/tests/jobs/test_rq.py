@@ -12,6 +12,7 @@ import signal
 import time
 from collections.abc import Iterator
 
+import psutil
 import pytest
 from rq import Queue
 
@@ -120,25 +121,23 @@ def _holder_pid(pg_url: str, job_id: str) -> int:
     return int(job_row(pg_url, job_id).owner.split(":")[-2])
 
 
-def test_a_worker_machine_lost_mid_search_is_an_error_within_10_s(
-    api, exp, pg_url, workers
-) -> None:
+def test_a_worker_machine_lost_mid_search_is_an_error_within_5_s(api, exp, pg_url, workers) -> None:
     """The worker process and its work horse killed outright (as a machine lost): the
-    heartbeat stops, the job is an error within 10 s (a horse's heartbeat may lag by
-    seconds at its lower priority: `STALE_WORKER`), and the participant searches again."""
+    heartbeat (the worker's) stops, the job is an error within 5 s of the kill
+    (`STALE_WORKER`), and the participant searches again. More ways to die, and a live
+    worker under load: test_worker_death.py."""
     p = in_task(api, exp)
     job_id = queued_row(pg_url, p.entry["session_id"])
     api.app.state.services.runner.submit(long(job_id))
     wait_status(pg_url, job_id, ("running",))
     horse = _holder_pid(pg_url, job_id)
-    import psutil
-
     worker = psutil.Process(horse).parent()
+    assert worker is not None
     os.kill(worker.pid, signal.SIGKILL)
     os.kill(horse, signal.SIGKILL)
     t0 = time.monotonic()
     row = wait_status(pg_url, job_id, FINAL_JOB, timeout=12)
-    assert time.monotonic() - t0 < 10.0
+    assert time.monotonic() - t0 < 5.0
     assert row.status == "error" and row.error == job_holders.LOST
     again = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})
     assert again.status_code == 202, again.text
