@@ -5,7 +5,20 @@ Why: the latency of a loaded server is its CPU per request times the queue in fr
 a 2-core machine shared with planner workers, each millisecond of CPU per request counts.
 The issue's target: `GET /api/session` and the write endpoints a few ms each.
 
-Run: .venv/bin/python bench/request_cpu.py [--db sqlite|postgres] [--n 300]
+What is measured: a DP participant in its task (view, heartbeat, UI event, workspace save,
+phase refresh, DP run), and an NP participant whose chain has a 64-entry library and whose
+search is running (its view, and the job poll: under load the most frequent request, every
+250 ms of every running search). The search never ends by itself (the explosive library
+under the all-A book, 300 s timeout); its worker is set to the lowest CPU priority, so it
+takes only what the server and this client leave.
+
+Each endpoint is measured in `--rounds` batches of `--n` requests; the figure is the median
+over batches of (server CPU in the batch) / n. With `--old-tree DIR` (a git worktree of an
+earlier commit) a second server runs that tree's code on a database of its own, and the
+batches alternate between the two servers, so both see the same machine load.
+
+Run: .venv/bin/python bench/request_cpu.py [--db sqlite|postgres] [--n 100] [--rounds 7]
+     [--old-tree /tmp/old-natprog]
 """
 
 from __future__ import annotations
@@ -15,6 +28,9 @@ import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import httpx
@@ -22,76 +38,161 @@ import psutil
 
 from api_setup import participant_in_task
 from common import machine_info, markdown_table
-from loadtest.server import Server, fresh_database
+from loadtest.server import Server, explosive_entries, fresh_database, seed_library
 from loadtest.settings import ADMIN_TOKEN
 
+ADMIN = {"Authorization": f"Bearer {ADMIN_TOKEN}"}
+DP_CONFIG = {"name": "cpu", "conditions": ["dp"], "generations": 2}
+# The load test's probe experiment: r=0 is the all-A book, under which the explosive library
+# keeps a search for bread running until its timeout.
+NP_CONFIG = {
+    "name": "cpu-np",
+    "conditions": ["np"],
+    "generations": 2,
+    "r": 0.0,
+    "proposer": "naive",
+    "solver_timeout": 300,
+}
 
-def measure(db: str, n: int) -> list[tuple[str, int, float, float]]:
-    rows = []
+
+@dataclass
+class Target:
+    """One server under test and the requests this benchmark sends it."""
+
+    label: str
+    server: Server
+    client: httpx.Client
+    calls: dict[str, Callable[[], httpx.Response]] = field(default_factory=dict)
+
+
+def _calls(c: httpx.Client, url: str) -> dict[str, Callable[[], httpx.Response]]:
+    dp = participant_in_task(c, ADMIN, DP_CONFIG, "cpu-dp")
+    np = participant_in_task(c, ADMIN, NP_CONFIG, "cpu-np")
+    seed_library(url, np["session_id"], explosive_entries())
+    h = {"Authorization": f"Bearer {dp['token']}"}
+    hn = {"Authorization": f"Bearer {np['token']}"}
+    job = c.post("/api/session/jobs", json={"goal": "bread", "hint": "make bread"}, headers=hn)
+    assert job.status_code == 202, job.text
+    job_path = f"/api/session/jobs/{job.json()['id']}"
+    rev = [c.get("/api/session", headers=h).json()["workspace_rev"]]
+
+    def save() -> httpx.Response:
+        r = c.put(
+            "/api/session/workspace",
+            json={"workspace": {"blocks": {"n": rev[0]}}, "base_rev": rev[0]},
+            headers=h,
+        )
+        if r.status_code == 200:
+            rev[0] = r.json()["workspace_rev"]
+        return r
+
+    def poll() -> httpx.Response:
+        r = c.get(job_path, headers=hn)
+        assert r.json()["status"] in ("queued", "running"), "the search ended: measure anew"
+        return r
+
+    body = {"kind": "open_recipe_book", "payload": {"x": 1}}
+    return {
+        "GET /api/session (DP)": lambda: c.get("/api/session", headers=h),
+        "GET /api/session (NP, 64 entries, search running)": lambda: c.get(
+            "/api/session", headers=hn
+        ),
+        "GET /api/session/jobs/{id} (running)": poll,
+        "POST /api/session/heartbeat": lambda: c.post("/api/session/heartbeat", headers=h),
+        "POST /api/session/events": lambda: c.post("/api/session/events", json=body, headers=h),
+        "PUT /api/session/workspace": save,
+        "POST /api/session/phase (task → task, a refresh)": lambda: c.post(
+            "/api/session/phase", json={"phase": "task"}, headers=h
+        ),
+        "POST /api/session/dp/run": lambda: c.post(
+            "/api/session/dp/run", json={"program": ["input wood"]}, headers=h
+        ),
+    }
+
+
+@contextmanager
+def target(label: str, db: str, tree: Path | None) -> Iterator[Target]:
+    """A server on a fresh database, running this repository's code or `tree`'s."""
     with tempfile.TemporaryDirectory() as tmp, fresh_database(db, Path(tmp)) as url:
         server = Server(url, Path(tmp), workers=1, embeddings=False)
+        if tree is not None:  # imported before the editable install's finder
+            server.env["PYTHONPATH"] = str(tree / "backend")
         server.start()
         try:
-            admin = {"Authorization": f"Bearer {ADMIN_TOKEN}"}
             c = httpx.Client(base_url=server.base, timeout=30)
-            config = {"name": "cpu", "conditions": ["dp"], "generations": 2}
-            entry = participant_in_task(c, admin, config, "cpu1")
-            h = {"Authorization": f"Bearer {entry['token']}"}
-            proc = psutil.Process(server.pid)
-            calls = [
-                ("GET /api/session", lambda: c.get("/api/session", headers=h)),
-                (
-                    "POST /api/session/heartbeat",
-                    lambda: c.post("/api/session/heartbeat", headers=h),
-                ),
-                (
-                    "POST /api/session/events",
-                    lambda: c.post(
-                        "/api/session/events",
-                        json={"events": [{"type": "ui_click", "payload": {"x": 1}}]},
-                        headers=h,
-                    ),
-                ),
-                (
-                    "POST /api/session/dp/run",
-                    lambda: c.post(
-                        "/api/session/dp/run", json={"program": ["input wood"]}, headers=h
-                    ),
-                ),
-            ]
-            for name, call in calls:
-                for _ in range(10):  # warm-up
-                    call()
-                t = proc.cpu_times()
-                cpu0 = t.user + t.system
-                lat = []
-                for _ in range(n):
-                    t0 = time.perf_counter()
-                    r = call()
-                    lat.append(time.perf_counter() - t0)
-                    assert r.status_code < 500, r.text
-                t = proc.cpu_times()
-                cpu = (t.user + t.system - cpu0) / n
-                rows.append((name, n, 1000 * cpu, 1000 * statistics.median(lat)))
+            t = Target(label, server, c, _calls(c, url))
+            time.sleep(0.5)  # the search's worker has started: lower its priority
+            for kid in server.children():
+                kid.nice(19)
+            yield t
         finally:
             server.stop()
-    return rows
+
+
+def batch(t: Target, name: str, n: int) -> tuple[float, list[float]]:
+    """Server CPU per request (s) over `n` calls of `name`, and each call's latency."""
+    call = t.calls[name]
+    for _ in range(5):  # warm-up
+        call()
+    proc = psutil.Process(t.server.pid)
+    cpu = proc.cpu_times()
+    lat = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        r = call()
+        lat.append(time.perf_counter() - t0)
+        assert r.status_code in (200, 202), f"{t.label} {name}: {r.status_code} {r.text[:300]}"
+    after = proc.cpu_times()
+    return (after.user + after.system - cpu.user - cpu.system) / n, lat
+
+
+def measure(db: str, n: int, rounds: int, old: Path | None) -> dict[str, dict[str, list[float]]]:
+    """{label: {endpoint: [cpu per request of each batch…, then latencies under 'lat:']}}."""
+    with ExitStack() as stack:
+        targets = [stack.enter_context(target("new", db, None))]
+        if old is not None:
+            targets.insert(0, stack.enter_context(target("old", db, old)))
+        names = list(targets[0].calls)
+        out: dict[str, dict[str, list[float]]] = {t.label: {} for t in targets}
+        for r in range(rounds):
+            for name in names:
+                order = targets if r % 2 == 0 else targets[::-1]
+                for t in order:
+                    cpu, lat = batch(t, name, n)
+                    out[t.label].setdefault(name, []).append(cpu)
+                    out[t.label].setdefault("lat:" + name, []).extend(lat)
+        return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--db", choices=("sqlite", "postgres"), default="postgres")
-    parser.add_argument("--n", type=int, default=300)
+    parser.add_argument("--n", type=int, default=100, help="requests per batch")
+    parser.add_argument("--rounds", type=int, default=7, help="batches per endpoint")
+    parser.add_argument("--old-tree", type=Path, help="a worktree of the code to compare with")
     args = parser.parse_args()
-    rows = measure(args.db, args.n)
+    load0 = psutil.getloadavg()[0]
+    out = measure(args.db, args.n, args.rounds, args.old_tree)
     m = machine_info()
-    print(f"{args.db}, {m['date']}, load average {psutil.getloadavg()[0]:.1f}, {sys.argv}")
     print(
-        markdown_table(
-            ("endpoint", "n", "server CPU per request", "latency p50 (client)"),
-            [(name, k, f"{cpu:.2f} ms", f"{p50:.2f} ms") for name, k, cpu, p50 in rows],
-        )
+        f"{args.db}, {m['date']}, commit {m['commit']}, {m['nproc']} cores {m['cpu_model']}, "
+        f"load average {load0:.2f} before / {psutil.getloadavg()[0]:.2f} after, {sys.argv}"
     )
+    labels = list(out)
+    names = [k for k in out[labels[-1]] if not k.startswith("lat:")]
+    headers = ["endpoint"]
+    for label in labels:
+        headers += [f"CPU ms, median ({label})", f"min–max ({label})", f"latency p50 ({label})"]
+    rows = []
+    for name in names:
+        row = [name]
+        for label in labels:
+            cpu = [1000 * x for x in out[label][name]]
+            p50 = 1000 * statistics.median(out[label]["lat:" + name])
+            row += [f"{statistics.median(cpu):.2f}", f"{min(cpu):.2f}–{max(cpu):.2f}", f"{p50:.2f}"]
+        rows.append(row)
+    print(f"{args.rounds} batches of {args.n} requests per endpoint and server")
+    print(markdown_table(headers, rows))
 
 
 if __name__ == "__main__":

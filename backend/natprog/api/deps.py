@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hmac
 from collections.abc import Callable, Iterator
-from typing import Annotated, TypeVar
+from typing import Annotated, Any, TypeVar
 
 from fastapi import Depends, Header, Request
 from sqlalchemy.orm import Session
@@ -73,15 +73,22 @@ class Caller:
     async def read(self, work: Callable[[Session, StudySession], T]) -> T:
         return await self.services.read(lambda db: work(db, sessions.by_token(db, self.token)))
 
+    async def view(self) -> dict[str, Any]:
+        """The session's view (`sessions.view_by_token`: session, config revision and active
+        job in one statement)."""
+        return await self.services.read(lambda db: sessions.view_by_token(db, self.token))
+
 
 async def get_caller(
     services: ServicesDep, authorization: Annotated[str | None, Header()] = None
 ) -> Caller:
     """The token is checked here, before the body is (a request without a valid token is a
-    401 whatever its body), in a read transaction of its own that ends at once; the write
-    checks it again under the lock."""
+    401 whatever its body), in a read transaction of its own that ends at once, the first
+    time this process sees the token (`sessions.token_known`: a token once valid stays
+    valid); the write checks it again under the lock."""
     token = _bearer(authorization)
-    await services.read(lambda db: sessions.check_token(db, token))
+    if not sessions.token_known(token):
+        await services.read(lambda db: sessions.check_token(db, token))
     return Caller(services, token)
 
 

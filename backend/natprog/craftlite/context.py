@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass
+from functools import lru_cache
 
 from natprog.craftlite.books import RecipeBook, book
 from natprog.craftlite.items import LEAF_ITEMS
@@ -40,6 +41,10 @@ def generation_seed(base_seed: int, batch: int, generation: int) -> int:
     return base_seed * 1_000_000 + batch * 1_000 + generation
 
 
+# A pure function of its arguments with an immutable result (a frozen dataclass of tuples, a
+# State and a frozen RecipeBook), so one object per (seed, r, n_goals) can serve every caller:
+# each participant request needs its session's context, and drawing it took ~0.1 ms.
+@lru_cache(maxsize=1024)
 def context(seed: int, r: float, n_goals: int = GOALS_PER_CONTEXT) -> Context:
     """The context of `seed`: an empty inventory, `book(seed, r)` and `n_goals` leaf goals."""
     if not 1 <= n_goals <= len(LEAF_ITEMS):

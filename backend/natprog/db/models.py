@@ -25,6 +25,7 @@ from sqlalchemy import (
     Text,
     TypeDecorator,
     UniqueConstraint,
+    literal_column,
 )
 from sqlalchemy import Enum as SAEnum
 from sqlalchemy.orm import Mapped, mapped_column, relationship
@@ -86,6 +87,13 @@ class Experiment(Base):
     id: Mapped[str] = mapped_column(String(32), primary_key=True)
     name: Mapped[str] = mapped_column(String(200))
     config: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # One more with every UPDATE of the row (the SQL adds it, so two processes' updates both
+    # count): API processes keep the parsed config keyed by (id, config_rev) and read only
+    # this column with a session (study/config.py, `parsed`). A write that changes `config`
+    # without the ORM (raw SQL) must add one to it too.
+    config_rev: Mapped[int] = mapped_column(
+        Integer, default=0, server_default="0", onupdate=literal_column("config_rev") + 1
+    )
     status: Mapped[ExperimentStatus] = mapped_column(
         state(ExperimentStatus), default=ExperimentStatus.DRAFT
     )

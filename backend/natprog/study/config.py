@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import secrets
+import threading
+from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -253,3 +256,41 @@ class ExperimentConfig(BaseModel):
     def lease_seconds(self) -> float:
         """Inactivity after which a lease expires: the session's length plus the grace."""
         return (self.session_minutes + self.grace_minutes) * 60.0
+
+
+# -- the parsed configs of this process ---------------------------------------------------
+# Every participant request needs its experiment's config; reading the JSON and validating
+# it through the model cost a query and ~0.1 ms each time. A config is immutable per
+# (experiment id, config_rev): the ORM adds one to `Experiment.config_rev` with every UPDATE
+# of the row, and requests read config_rev in the statement that loads their session, so a
+# config edited through any API process is seen by all at their next request. Shared
+# between threads: callers must not change the models they get.
+CACHE_SIZE = 256
+_parsed: OrderedDict[tuple[str, int], ExperimentConfig] = OrderedDict()
+_parsed_lock = threading.Lock()
+
+
+def parsed(
+    experiment_id: str, rev: int, load: Callable[[], tuple[int, dict[str, Any]]]
+) -> ExperimentConfig:
+    """The config of `experiment_id` at revision `rev`; when this process has not parsed that
+    revision yet, `load()` reads the row's (config_rev, config) and the config is kept under
+    the revision it was read with (newer than `rev` if an edit committed in between)."""
+    with _parsed_lock:
+        config = _parsed.get((experiment_id, rev))
+        if config is not None:
+            _parsed.move_to_end((experiment_id, rev))
+            return config
+    loaded_rev, data = load()
+    config = ExperimentConfig.model_validate(data)
+    with _parsed_lock:
+        _parsed[(experiment_id, loaded_rev)] = config
+        while len(_parsed) > CACHE_SIZE:
+            _parsed.popitem(last=False)
+    return config
+
+
+def forget_parsed() -> None:
+    """Drop every parsed config (tests)."""
+    with _parsed_lock:
+        _parsed.clear()

@@ -23,6 +23,8 @@ DESCRIPTIONS: dict[str, dict[str, str]] = {
         "config": "The full configuration (conditions, generations, session length, solver "
         "timeout, r, goals per generation, bonus per goal, base seed, proposer, completion "
         "codes, questionnaire); the same as `config.json`.",
+        "config_rev": "How many times the experiment's row was changed (config edits, status "
+        "changes): servers keep the parsed config per revision; not a study variable.",
         "status": "draft, live, paused or finished, at the time of the export.",
         "created_at": "When the experiment was created.",
     },

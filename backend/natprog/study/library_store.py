@@ -4,42 +4,121 @@ The library a session sees is the chain's committed entries, oldest first, follo
 session's own staged additions. The committed part cannot change while the session holds
 the chain's only lease, so the position of an entry in that list — which DS programs use to
 call each other — is the same when the session's additions are committed.
+
+An entry's JSON never changes once written (only its status does), so the library a list of
+row ids makes up is always the same: `shared` keeps the parsed library of each list of ids
+this process has seen, and a request reads only the ids (and what the browser shows of each
+row) to find it. A new entry, a session's additions committed or discarded, an entry
+withdrawn: each changes the list, so the next request parses the new library.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
-from sqlalchemy import or_, select, update
+from sqlalchemy import ColumnElement, or_, select, update
 from sqlalchemy.orm import Session
 
 from natprog.db.models import LibraryEntry, StudySession, utcnow
 from natprog.study.states import Condition, LibraryStatus
-from natprog.systems import DPLibrary, Library, library_from_json
+from natprog.systems import DPLibrary, Library, library_from_json, unique_size
 
 
-def rows_for(db: Session, session: StudySession) -> list[LibraryEntry]:
-    return list(
-        db.scalars(
-            select(LibraryEntry)
-            .where(
-                LibraryEntry.chain_id == session.chain_id,
-                or_(
-                    LibraryEntry.status == LibraryStatus.COMMITTED,
-                    (LibraryEntry.status == LibraryStatus.STAGED)
-                    & (LibraryEntry.session_id == session.id),
-                ),
-            )
-            .order_by(LibraryEntry.status != LibraryStatus.COMMITTED, LibraryEntry.id)
-        )
+def _of_session(session: StudySession) -> ColumnElement[bool]:
+    """The rows of the library `session` sees: its chain's committed ones and its own staged."""
+    return (LibraryEntry.chain_id == session.chain_id) & or_(
+        LibraryEntry.status == LibraryStatus.COMMITTED,
+        (LibraryEntry.status == LibraryStatus.STAGED) & (LibraryEntry.session_id == session.id),
     )
 
 
-def library_for(db: Session, session: StudySession) -> tuple[Library, list[LibraryEntry]]:
-    rows = rows_for(db, session)
+ORDER = (LibraryEntry.status != LibraryStatus.COMMITTED, LibraryEntry.id)
+
+
+def rows_for(db: Session, session: StudySession) -> list[LibraryEntry]:
+    return list(db.scalars(select(LibraryEntry).where(_of_session(session)).order_by(*ORDER)))
+
+
+def _parse(session: StudySession, entries: list[dict[str, Any]]) -> Library:
     key = "macros" if session.condition == Condition.DP else "entries"
-    data = {"system": session.condition, key: [r.entry for r in rows]}
-    return library_from_json(data, session.condition), rows
+    return library_from_json({"system": session.condition, key: entries}, session.condition)
+
+
+def library_for(db: Session, session: StudySession) -> tuple[Library, list[LibraryEntry]]:
+    """The session's library as a new object of its own, for a caller that may add to it."""
+    rows = rows_for(db, session)
+    return _parse(session, [r.entry for r in rows]), rows
+
+
+@dataclass(frozen=True)
+class Shared:
+    """A parsed library shared by every request that sees the same rows: never change it.
+    `entries` is each entry as the library browser shows it (`entry_json` without meta)."""
+
+    library: Library
+    entries: tuple[dict[str, Any], ...]
+    unique_size: int
+
+
+CACHE_SIZE = 128
+_shared: OrderedDict[tuple[Any, ...], Shared] = OrderedDict()
+_shared_lock = threading.Lock()
+
+
+def _key(session: StudySession, ids: list[int]) -> tuple[Any, ...]:
+    # The experiment id (random) as well as the ids: a SQLite database emptied and filled
+    # again (as tests do) numbers its rows from 1 again.
+    return (session.experiment_id, session.chain_id, session.condition, tuple(ids))
+
+
+class Placed(NamedTuple):
+    """What the library browser shows of a row besides its entry."""
+
+    id: int
+    generation: int
+    session_id: int
+
+
+def shared(db: Session, session: StudySession) -> tuple[Shared, list[Placed]]:
+    """The session's library for reading (a view, a DP run), and the rows it is made of as
+    (id, generation, session_id): one query of three columns unless this process has not
+    seen this list of rows yet."""
+    rows = [
+        Placed(*r)
+        for r in db.execute(
+            select(LibraryEntry.id, LibraryEntry.generation, LibraryEntry.session_id)
+            .where(_of_session(session))
+            .order_by(*ORDER)
+        )
+    ]
+    key = _key(session, [r.id for r in rows])
+    with _shared_lock:
+        hit = _shared.get(key)
+        if hit is not None:
+            _shared.move_to_end(key)
+            return hit, rows
+    full = rows_for(db, session)  # the rows may have changed since: key what was parsed
+    library = _parse(session, [r.entry for r in full])
+    entries = []
+    for i in range(len(full)):
+        item = entry_json(library, i)
+        item.pop("meta", None)
+        entries.append(item)
+    value = Shared(library, tuple(entries), unique_size(library))
+    with _shared_lock:
+        _shared[_key(session, [r.id for r in full])] = value
+        while len(_shared) > CACHE_SIZE:
+            _shared.popitem(last=False)
+    return value, [Placed(r.id, r.generation, r.session_id) for r in full]
+
+
+def forget_shared() -> None:
+    """Drop every parsed library (tests)."""
+    with _shared_lock:
+        _shared.clear()
 
 
 def entry_json(library: Library, index: int) -> dict[str, Any]:

@@ -7,21 +7,24 @@ state, the timer (an absolute end time) and the library additions are all in the
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from datetime import timedelta
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import ColumnElement, Select, and_, select
 from sqlalchemy.orm import Session, object_session
+from sqlalchemy.orm.util import identity_key
 
 from natprog.craftlite import Context, State, context
 from natprog.db.models import Experiment, PlannerJob, Slot, StudySession, utcnow
 from natprog.study import deadlines, events, library_store, limits
-from natprog.study.config import ExperimentConfig
+from natprog.study.config import ExperimentConfig, parsed
 from natprog.study.errors import Conflict, Invalid, Unauthorized
 from natprog.study.money import current_currency, money
 from natprog.study.prolific import completion_url
 from natprog.study.states import ACTIVE_JOB, LibraryStatus, Phase, SessionStatus, SlotStatus
-from natprog.systems import DPError, DPLibrary, Library, unique_size
+from natprog.systems import DPError, DPLibrary
 
 PHASES = tuple(Phase)
 MAX_PROGRAM_STEPS = 200
@@ -51,22 +54,72 @@ UI_EVENTS = frozenset(
 )
 
 
+def _with_rev(*columns: Any) -> Select[Any]:
+    """A session with its experiment's config revision (and `columns`), in one statement."""
+    return select(StudySession, Experiment.config_rev, *columns).join(
+        Experiment, Experiment.id == StudySession.experiment_id
+    )
+
+
+def _note_rev(db: Session, session: StudySession, rev: int) -> StudySession:
+    """Remember, for `config_for`, the config revision read with the session in `db`."""
+    db.info.setdefault("config_revs", {})[session.experiment_id] = rev
+    return session
+
+
 def by_token(db: Session, token: str | None) -> StudySession:
     if not token:
         raise Unauthorized("missing participant token")
-    session = db.scalars(select(StudySession).where(StudySession.token == token)).first()
-    if session is None:
+    row = db.execute(_with_rev().where(StudySession.token == token)).first()
+    if row is None:
         raise Unauthorized("unknown participant token")
-    return session
+    return _note_rev(db, row[0], row[1])
+
+
+# Tokens this process has found valid. A token is never changed, reused or deleted (sessions
+# are kept for the study's data), so the early check of a write needs the database only the
+# first time a process sees a token; the write itself still reads the session by its token
+# under the row lock, so a token not in the database can never write.
+TOKEN_CACHE_SIZE = 20_000
+_known_tokens: OrderedDict[str, None] = OrderedDict()
+_tokens_lock = threading.Lock()
+
+
+def token_known(token: str | None) -> bool:
+    """Whether this process has seen `token` in the database already (no query)."""
+    if not token:
+        return False
+    with _tokens_lock:
+        if token in _known_tokens:
+            _known_tokens.move_to_end(token)
+            return True
+    return False
+
+
+def _remember_token(token: str) -> None:
+    with _tokens_lock:
+        _known_tokens[token] = None
+        while len(_known_tokens) > TOKEN_CACHE_SIZE:
+            _known_tokens.popitem(last=False)
+
+
+def forget_tokens() -> None:
+    """Drop every remembered token (tests)."""
+    with _tokens_lock:
+        _known_tokens.clear()
 
 
 def check_token(db: Session, token: str | None) -> None:
     """As `by_token`, without loading the session: a request's early token check reads one
-    column, not the whole row with its JSON state."""
+    column, not the whole row with its JSON state, and only for a token this process has
+    not seen."""
     if not token:
         raise Unauthorized("missing participant token")
+    if token_known(token):
+        return
     if db.scalar(select(StudySession.id).where(StudySession.token == token)) is None:
         raise Unauthorized("unknown participant token")
+    _remember_token(token)
 
 
 def lock(db: Session, token: str | None) -> StudySession:
@@ -81,17 +134,27 @@ def lock(db: Session, token: str | None) -> StudySession:
     NO KEY UPDATE, not UPDATE: rows that point at the session (a finished job's event) are
     inserted by others meanwhile, and their foreign-key checks take KEY SHARE on this row,
     which FOR UPDATE would block (and, with a job row locked the other way round, deadlock).
+    OF sessions: the experiment's row, joined for its config revision, is not locked (every
+    session of the experiment would queue on it).
     """
     if not token:
         raise Unauthorized("missing participant token")
-    session = db.scalars(
-        select(StudySession)
-        .where(StudySession.token == token)
-        .with_for_update(key_share=True)
-        .execution_options(populate_existing=True)
-    ).first()
+    session = _locked(db, StudySession.token == token)
     if session is None:
         raise Unauthorized("unknown participant token")
+    return session
+
+
+def _locked(db: Session, where: ColumnElement[bool]) -> StudySession | None:
+    row = db.execute(
+        _with_rev()
+        .where(where)
+        .with_for_update(of=StudySession, key_share=True)
+        .execution_options(populate_existing=True)
+    ).first()
+    if row is None:
+        return None
+    session = _note_rev(db, row[0], row[1])
     _mark_locked(db, session)
     return session
 
@@ -106,21 +169,31 @@ def lock_id(db: Session, session_id: int | None) -> StudySession | None:
     job, the experimenter, the lease sweeper)."""
     if session_id is None:
         return None
-    session = db.scalars(
-        select(StudySession)
-        .where(StudySession.id == session_id)
-        .with_for_update(key_share=True)
-        .execution_options(populate_existing=True)
-    ).first()
-    if session is not None:
-        _mark_locked(db, session)
-    return session
+    return _locked(db, StudySession.id == session_id)
 
 
 def config_for(db: Session, session: StudySession) -> ExperimentConfig:
-    experiment = db.get(Experiment, session.experiment_id)
-    assert experiment is not None
-    return ExperimentConfig.model_validate(experiment.config)
+    """The session's experiment config, parsed once per revision in this process
+    (`config.parsed`). The revision is the one read with the session (`by_token`, `lock`),
+    or else read now; an experiment this database session has loaded itself (and may have
+    changed) is parsed from that object."""
+    loaded = db.identity_map.get(identity_key(Experiment, session.experiment_id))
+    if isinstance(loaded, Experiment):
+        return ExperimentConfig.model_validate(loaded.config)
+    eid = session.experiment_id
+    rev = db.info.get("config_revs", {}).get(eid)
+    if rev is None:
+        rev = db.scalar(select(Experiment.config_rev).where(Experiment.id == eid))
+        assert rev is not None
+        db.info.setdefault("config_revs", {})[eid] = rev
+
+    def load() -> tuple[int, dict[str, Any]]:
+        row = db.execute(
+            select(Experiment.config_rev, Experiment.config).where(Experiment.id == eid)
+        ).one()
+        return row[0], row[1]
+
+    return parsed(eid, rev, load)
 
 
 def context_for(session: StudySession, config: ExperimentConfig) -> Context:
@@ -188,29 +261,61 @@ def active_job(db: Session, session: StudySession) -> PlannerJob | None:
     ).first()
 
 
-def library_view(library: Library, rows: list, session: StudySession) -> list[dict[str, Any]]:
+def library_view(
+    library: library_store.Shared, rows: list[library_store.Placed], session: StudySession
+) -> list[dict[str, Any]]:
     """The library as the participant's library browser lists it, oldest first."""
-    out = []
-    for i, row in enumerate(rows):
-        item: dict[str, Any] = {
+    return [
+        {
             "id": row.id,
             "position": i,
             "generation": row.generation,
             "mine": row.session_id == session.id,
+            **entry,
         }
-        item.update(library_store.entry_json(library, i))
-        item.pop("meta", None)
-        out.append(item)
-    return out
+        for i, (row, entry) in enumerate(zip(rows, library.entries, strict=True))
+    ]
 
 
-def view(db: Session, session: StudySession) -> dict[str, Any]:
-    """Everything the participant app shows, from the server's point of view."""
+def view_by_token(db: Session, token: str | None) -> dict[str, Any]:
+    """`view` of the caller's session (`by_token`'s 401s), its active job read in the
+    statement that reads the session and its config revision: two statements in all (that
+    one and the library's row ids) when this process has the config and library parsed."""
+    if not token:
+        raise Unauthorized("missing participant token")
+    row = db.execute(
+        _with_rev(PlannerJob.id, PlannerJob.status, PlannerJob.goal)
+        .outerjoin(
+            PlannerJob,
+            and_(PlannerJob.session_id == StudySession.id, PlannerJob.status.in_(ACTIVE_JOB)),
+        )
+        .where(StudySession.token == token)
+        .limit(1)
+    ).first()
+    if row is None:
+        raise Unauthorized("unknown participant token")
+    session = _note_rev(db, row[0], row[1])
+    job = None if row[2] is None else {"id": row[2], "status": row[3], "goal": row[4]}
+    return view(db, session, job)
+
+
+_UNREAD: Any = object()
+
+
+def view(db: Session, session: StudySession, job: Any = _UNREAD) -> dict[str, Any]:
+    """Everything the participant app shows, from the server's point of view; `job`, the
+    active job's id, status and goal (or None), when the caller has read it already."""
     config = config_for(db, session)
     ctx = context_for(session, config)
     state = State.from_json(session.state)
-    library, rows = library_store.library_for(db, session)
-    job = active_job(db, session)
+    library, rows = library_store.shared(db, session)
+    if job is _UNREAD:
+        active = active_job(db, session)
+        job = (
+            None
+            if active is None
+            else {"id": active.id, "status": active.status, "goal": active.goal}
+        )
     data: dict[str, Any] = {
         "session_id": session.id,
         "status": session.status,
@@ -226,8 +331,8 @@ def view(db: Session, session: StudySession) -> dict[str, Any]:
         "task_ends_at": None if session.task_ends_at is None else session.task_ends_at.isoformat(),
         "recipe_book": ctx.book.recipes(),
         "library": library_view(library, rows, session),
-        "library_size": unique_size(library),
-        "job": None if job is None else {"id": job.id, "status": job.status, "goal": job.goal},
+        "library_size": library.unique_size,
+        "job": job,
         "submissions": session.submissions,
         "questions": [q.model_dump() for q in config.questions],
         "bonus_per_goal": config.bonus_per_goal,
@@ -478,10 +583,16 @@ def check_program(program: list[str]) -> list[str]:
     return steps
 
 
-def _dp_library(db: Session, session: StudySession) -> DPLibrary:
+def _dp_library(db: Session, session: StudySession, *, shared: bool = False) -> DPLibrary:
+    """The session's DP library: a new object (a teach adds to it), or with `shared` the one
+    this process keeps for these rows (a run only reads it)."""
     if session.condition != "dp":
         raise Conflict(f"this session uses {session.condition.upper()}, not direct programming")
-    library, _ = library_store.library_for(db, session)
+    library = (
+        library_store.shared(db, session)[0].library
+        if shared
+        else library_store.library_for(db, session)[0]
+    )
     assert isinstance(library, DPLibrary)
     return library
 
@@ -497,7 +608,7 @@ def dp_run(db: Session, session: StudySession, program: list[str]) -> dict[str, 
     """Run a DP program atomically on the session's state; a failure changes nothing."""
     require_task(session)
     steps = check_program(program)
-    library = _dp_library(db, session)
+    library = _dp_library(db, session, shared=True)
     ctx = context_for(session, config_for(db, session))
     before = State.from_json(session.state)
     touch(session)
@@ -665,19 +776,17 @@ def expire_leases(db: Session) -> int:
     (the sweeper's job): its slot reopens and its additions are discarded."""
     now = utcnow()
     expired = 0
-    rows = db.execute(
-        select(StudySession, Experiment.config)
-        .join(Experiment, Experiment.id == StudySession.experiment_id)
-        .where(StudySession.status == SessionStatus.ACTIVE)
+    rows = db.scalars(
+        select(StudySession.id).where(StudySession.status == SessionStatus.ACTIVE)
     ).all()
-    for candidate, raw in rows:
+    for candidate in rows:
         # Read again under the row lock: a write since the query above (the questionnaire
         # submitted, a heartbeat) wins over the sweep, and the sweep then leaves it alone.
-        session = lock_id(db, candidate.id)
+        session = lock_id(db, candidate)
         if session is None or session.status != SessionStatus.ACTIVE:
             db.commit()
             continue
-        config = ExperimentConfig.model_validate(raw)
+        config = config_for(db, session)
         late = deadlines.overdue(session, config, now)
         if late is not None:
             abandon(db, session, f"deadline passed: {late.phase}", "timed_out")

@@ -103,7 +103,7 @@ async def enter(experiment_id: str, body: EnterBody, services: ServicesDep) -> d
     dependencies=PARTICIPANT_AUTH,
 )
 async def get_session(caller: ReaderDep) -> dict[str, Any]:
-    return await caller.read(sessions.view)
+    return await caller.view()
 
 
 @router.post(
@@ -114,7 +114,7 @@ async def get_session(caller: ReaderDep) -> dict[str, Any]:
 )
 async def set_phase(body: PhaseBody, caller: CallerDep) -> dict[str, Any]:
     await caller.write(lambda db, session: sessions.advance(db, session, body.phase, body.agree))
-    return await caller.read(sessions.view)
+    return await caller.view()
 
 
 @router.post(
@@ -135,7 +135,7 @@ async def finish(body: FinishBody, caller: CallerDep) -> dict[str, Any]:
 )
 async def dp_run(body: ProgramBody, caller: CallerDep) -> dict[str, Any]:
     result = await caller.write(lambda db, session: sessions.dp_run(db, session, body.program))
-    return {**result, "session": await caller.read(sessions.view)}
+    return {**result, "session": await caller.view()}
 
 
 @router.post(
@@ -148,7 +148,7 @@ async def dp_teach(body: TeachBody, caller: CallerDep) -> dict[str, Any]:
     macro = await caller.write(
         lambda db, session: sessions.dp_teach(db, session, body.name, body.program)
     )
-    return {"macro": macro, "session": await caller.read(sessions.view)}
+    return {"macro": macro, "session": await caller.view()}
 
 
 @router.post(
