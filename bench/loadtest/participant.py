@@ -47,6 +47,15 @@ def min_actions(recipes: dict[str, list[str]], item: str) -> int:
     return len(dp_program(recipes, item))
 
 
+def advised(job: dict[str, Any]) -> float | None:
+    """The job view's advice on when to poll again, in seconds, clamped as the app clamps it
+    (useSearchJob.ts pollInterval: 100-5000 ms); None without advice."""
+    ms = job.get("poll_after_ms")
+    if not isinstance(ms, int | float) or isinstance(ms, bool) or ms <= 0:
+        return None
+    return min(5000.0, max(100.0, float(ms))) / 1000
+
+
 class Client:
     """One participant's (or the experimenter's) side of the HTTP API, timing every request.
 
@@ -396,6 +405,7 @@ class Participant:
                 CancelSample(who, job_id, self.session_id, at_cancel, job["status"], client, post)
             )
         else:
+            await asyncio.sleep(advised(r.json()) or JOB_POLL)  # the app's first poll too
             job = await self.wait(path, JOB_POLL)
             if job is None:
                 return
@@ -414,9 +424,8 @@ class Participant:
             if r is not None and r.json()["status"] in FINAL:
                 return r.json()
             # As the app: the server's advice when it gives one (not for the cancel polls).
-            advice = r.json().get("poll_after_ms") if r is not None else None
-            wait = advice / 1000 if isinstance(advice, int | float) and interval == JOB_POLL else 0
-            await asyncio.sleep(wait or interval)
+            advice = advised(r.json()) if r is not None and interval == JOB_POLL else None
+            await asyncio.sleep(advice or interval)
         self.m.error("GET /api/session/jobs/{id}", "not final", f"{path} not final in time")
         return None
 
