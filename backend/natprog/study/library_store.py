@@ -19,7 +19,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from sqlalchemy import ColumnElement, or_, select, update
+from sqlalchemy import ColumnElement, bindparam, or_, select, update
 from sqlalchemy.orm import Session
 
 from natprog.db.models import LibraryEntry, StudySession, utcnow
@@ -74,6 +74,21 @@ def _key(session: StudySession, ids: list[int]) -> tuple[Any, ...]:
     return (session.experiment_id, session.chain_id, session.condition, tuple(ids))
 
 
+# Built once: each view binds its chain and session (building the select cost ~0.1 ms).
+_PLACED = (
+    select(LibraryEntry.id, LibraryEntry.generation, LibraryEntry.session_id)
+    .where(
+        LibraryEntry.chain_id == bindparam("chain"),
+        or_(
+            LibraryEntry.status == LibraryStatus.COMMITTED,
+            (LibraryEntry.status == LibraryStatus.STAGED)
+            & (LibraryEntry.session_id == bindparam("session")),
+        ),
+    )
+    .order_by(*ORDER)
+)
+
+
 class Placed(NamedTuple):
     """What the library browser shows of a row besides its entry."""
 
@@ -87,12 +102,7 @@ def shared(db: Session, session: StudySession) -> tuple[Shared, list[Placed]]:
     (id, generation, session_id): one query of three columns unless this process has not
     seen this list of rows yet."""
     rows = [
-        Placed(*r)
-        for r in db.execute(
-            select(LibraryEntry.id, LibraryEntry.generation, LibraryEntry.session_id)
-            .where(_of_session(session))
-            .order_by(*ORDER)
-        )
+        Placed(*r) for r in db.execute(_PLACED, {"chain": session.chain_id, "session": session.id})
     ]
     key = _key(session, [r.id for r in rows])
     with _shared_lock:

@@ -12,7 +12,7 @@ from collections import OrderedDict
 from datetime import timedelta
 from typing import Any
 
-from sqlalchemy import ColumnElement, Select, and_, select
+from sqlalchemy import Select, and_, bindparam, select
 from sqlalchemy.orm import Session, object_session
 from sqlalchemy.orm.util import identity_key
 
@@ -67,10 +67,30 @@ def _note_rev(db: Session, session: StudySession, rev: int) -> StudySession:
     return session
 
 
+# The statements of the most frequent requests, built once (building a select costs more
+# than SQLAlchemy's compiled-statement cache saves): each request only binds its values.
+_BY_TOKEN = _with_rev().where(StudySession.token == bindparam("token"))
+_LOCKED = _with_rev().with_for_update(of=StudySession, key_share=True)
+_LOCK_BY_TOKEN = _LOCKED.where(StudySession.token == bindparam("token"))
+_LOCK_BY_ID = _LOCKED.where(StudySession.id == bindparam("id"))
+_TOKEN_ID = select(StudySession.id).where(StudySession.token == bindparam("token"))
+_VIEW_BY_TOKEN = (
+    _with_rev(PlannerJob.id, PlannerJob.status, PlannerJob.goal)
+    .outerjoin(
+        PlannerJob,
+        and_(PlannerJob.session_id == StudySession.id, PlannerJob.status.in_(ACTIVE_JOB)),
+    )
+    .where(StudySession.token == bindparam("token"))
+    .limit(1)
+)
+_CONFIG_REV = select(Experiment.config_rev).where(Experiment.id == bindparam("id"))
+_CONFIG = select(Experiment.config_rev, Experiment.config).where(Experiment.id == bindparam("id"))
+
+
 def by_token(db: Session, token: str | None) -> StudySession:
     if not token:
         raise Unauthorized("missing participant token")
-    row = db.execute(_with_rev().where(StudySession.token == token)).first()
+    row = db.execute(_BY_TOKEN, {"token": token}).first()
     if row is None:
         raise Unauthorized("unknown participant token")
     return _note_rev(db, row[0], row[1])
@@ -117,7 +137,7 @@ def check_token(db: Session, token: str | None) -> None:
         raise Unauthorized("missing participant token")
     if token_known(token):
         return
-    if db.scalar(select(StudySession.id).where(StudySession.token == token)) is None:
+    if db.scalar(_TOKEN_ID, {"token": token}) is None:
         raise Unauthorized("unknown participant token")
     _remember_token(token)
 
@@ -139,19 +159,14 @@ def lock(db: Session, token: str | None) -> StudySession:
     """
     if not token:
         raise Unauthorized("missing participant token")
-    session = _locked(db, StudySession.token == token)
+    session = _locked(db, _LOCK_BY_TOKEN, {"token": token})
     if session is None:
         raise Unauthorized("unknown participant token")
     return session
 
 
-def _locked(db: Session, where: ColumnElement[bool]) -> StudySession | None:
-    row = db.execute(
-        _with_rev()
-        .where(where)
-        .with_for_update(of=StudySession, key_share=True)
-        .execution_options(populate_existing=True)
-    ).first()
+def _locked(db: Session, statement: Select[Any], params: dict[str, Any]) -> StudySession | None:
+    row = db.execute(statement, params, execution_options={"populate_existing": True}).first()
     if row is None:
         return None
     session = _note_rev(db, row[0], row[1])
@@ -169,7 +184,7 @@ def lock_id(db: Session, session_id: int | None) -> StudySession | None:
     job, the experimenter, the lease sweeper)."""
     if session_id is None:
         return None
-    return _locked(db, StudySession.id == session_id)
+    return _locked(db, _LOCK_BY_ID, {"id": session_id})
 
 
 def config_for(db: Session, session: StudySession) -> ExperimentConfig:
@@ -183,14 +198,12 @@ def config_for(db: Session, session: StudySession) -> ExperimentConfig:
     eid = session.experiment_id
     rev = db.info.get("config_revs", {}).get(eid)
     if rev is None:
-        rev = db.scalar(select(Experiment.config_rev).where(Experiment.id == eid))
+        rev = db.scalar(_CONFIG_REV, {"id": eid})
         assert rev is not None
         db.info.setdefault("config_revs", {})[eid] = rev
 
     def load() -> tuple[int, dict[str, Any]]:
-        row = db.execute(
-            select(Experiment.config_rev, Experiment.config).where(Experiment.id == eid)
-        ).one()
+        row = db.execute(_CONFIG, {"id": eid}).one()
         return row[0], row[1]
 
     return parsed(eid, rev, load)
@@ -283,15 +296,7 @@ def view_by_token(db: Session, token: str | None) -> dict[str, Any]:
     one and the library's row ids) when this process has the config and library parsed."""
     if not token:
         raise Unauthorized("missing participant token")
-    row = db.execute(
-        _with_rev(PlannerJob.id, PlannerJob.status, PlannerJob.goal)
-        .outerjoin(
-            PlannerJob,
-            and_(PlannerJob.session_id == StudySession.id, PlannerJob.status.in_(ACTIVE_JOB)),
-        )
-        .where(StudySession.token == token)
-        .limit(1)
-    ).first()
+    row = db.execute(_VIEW_BY_TOKEN, {"token": token}).first()
     if row is None:
         raise Unauthorized("unknown participant token")
     session = _note_rev(db, row[0], row[1])
