@@ -20,9 +20,13 @@ Figures:
   first beat after the claim to its last;
 - age: now − heartbeat_at, as the poller sees it (what the sweep compares with the limit:
   it includes the commit's delay and the poller's own lag);
-- lost: jobs the sweep failed as lost while their worker was alive (must be 0).
+- lost: jobs the sweep failed as lost while their worker was alive (must be 0);
+- with `--kills N`, still under load: N times, both workers searching, `kill -9` of the
+  pool's whole process group, and the time from the kill to each job's `finished_at` (the
+  sweep's clock: issue 11 asks for "error" within 5 s).
 
-Run: .venv/bin/python bench/heartbeat_lag.py [--seconds 60] [--burners 4] [--backend DIR]
+Run: .venv/bin/python bench/heartbeat_lag.py [--seconds 60] [--burners 4] [--kills 5]
+     [--backend DIR]
 """
 
 from __future__ import annotations
@@ -51,7 +55,13 @@ from redis import Redis  # noqa: E402
 from sqlalchemy import select  # noqa: E402
 from tests.dbs import fresh_database  # noqa: E402
 from tests.jobs.conftest import long  # noqa: E402
-from tests.jobs.rq_fixtures import in_task, launch, queued_row, rq_app  # noqa: E402
+from tests.jobs.rq_fixtures import (  # noqa: E402
+    in_task,
+    launch,
+    queued_row,
+    rq_app,
+    wait_status,
+)
 
 from common import machine_info, markdown_table, percentile  # noqa: E402
 from natprog.db import make_engine, session_factory  # noqa: E402
@@ -152,6 +162,8 @@ def run(args: argparse.Namespace) -> dict[str, object]:
             r.flushdb()
         workers = start_workers(Path(args.backend).resolve(), url, args.processes)
         loads: list[float] = []
+        kills: list[float] = []  # kill → the job's final state in the database, seconds
+        kill_errors: list[bool] = []
         try:
             with rq_app(url, QUEUE_URL) as api:
                 p = in_task(api, launch(api, session_minutes=60))
@@ -185,12 +197,40 @@ def run(args: argparse.Namespace) -> dict[str, object]:
                     time.sleep(0.5)
                 poller.stop.set()
                 poller.join()
-                for job_id in in_flight:
-                    p.post(f"/api/session/jobs/{job_id}/cancel")
                 with factory() as s:
                     rows = s.execute(
                         select(PlannerJob.status, PlannerJob.error).where(PlannerJob.id.in_(jobs))
                     ).all()
+                for job_id in in_flight:
+                    p.post(f"/api/session/jobs/{job_id}/cancel")
+                for _ in range(args.kills):
+                    # Both workers searching, then their whole process group SIGKILLed.
+                    in_flight = set()
+                    for _ in range(args.processes):
+                        job_id = queued_row(url, p.entry["session_id"])
+                        runner.submit(long(job_id, timeout=60.0))
+                        in_flight.add(job_id)
+                    for job_id in in_flight:
+                        wait_status(url, job_id, ("running",), timeout=60)
+                    os.killpg(workers.pid, signal.SIGKILL)
+                    killed_at, t0 = utcnow(), time.monotonic()
+                    while in_flight:
+                        with factory() as s:
+                            ended = s.execute(
+                                select(
+                                    PlannerJob.id, PlannerJob.status, PlannerJob.finished_at
+                                ).where(PlannerJob.id.in_(in_flight))
+                            ).all()
+                        for job_id, status, finished in ended:
+                            if status in FINAL_JOB:
+                                # The sweep's own record of when, not when this poll saw it.
+                                kills.append((finished - killed_at).total_seconds())
+                                kill_errors.append(status == "error")
+                                in_flight.discard(job_id)
+                        assert time.monotonic() - t0 < 30, "a killed worker's job never ended"
+                        time.sleep(0.1)
+                    workers.wait()
+                    workers = start_workers(Path(args.backend).resolve(), url, args.processes)
                 engine.dispose()
         finally:
             for burner in burners:
@@ -220,6 +260,7 @@ def run(args: argparse.Namespace) -> dict[str, object]:
         "jobs": len(jobs),
         "lost": lost,
         "other_errors": crashed,
+        "kills": {**dist(kills), "all_error": all(kill_errors)} if kills else None,
         "gap": dist(gaps),
         "age": dist(ages),
         "load_1min_mean": sum(loads) / len(loads),
@@ -235,6 +276,9 @@ def main() -> None:
     parser.add_argument("--processes", type=int, default=2, help="natprog worker --processes")
     parser.add_argument("--search", type=float, default=10.0, help="each search's timeout")
     parser.add_argument("--backend", default=str(BACKEND), help="the checkout's backend dir")
+    parser.add_argument(
+        "--kills", type=int, default=0, help="then SIGKILL the worker group this many times"
+    )
     parser.add_argument("--label", default="")
     parser.add_argument("--json", default="", help="append the result to this JSON-lines file")
     args = parser.parse_args()
@@ -246,6 +290,10 @@ def main() -> None:
         *(f"{out['age'][k]:.3f}" for k in ("p50", "p99", "max")),  # type: ignore[index]
         f"{out['gap']['n']}",  # type: ignore[index]
         f"{out['lost']}",
+        ""
+        if not out["kills"]
+        else f"{out['kills']['p50']:.2f} / {out['kills']['max']:.2f} "  # type: ignore[index]
+        f"(n={out['kills']['n']})",  # type: ignore[index]
     ]
     headers = [
         "variant",
@@ -258,6 +306,7 @@ def main() -> None:
         "age max s",
         "beats",
         "lost",
+        "kill → error p50 / max s",
     ]
     print(markdown_table(headers, [row]))
     if args.json:

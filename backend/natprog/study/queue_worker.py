@@ -88,8 +88,10 @@ def _watch(factory: Any, job_id: str, owner: str, flag: _Cancel, stop: threading
 def run_search(request: PlanRequest) -> str:
     """The RQ job: claim, search, record. Returns the job's final status (or why not run)."""
     settings = get_settings()
-    # Two connections at most: the search's claim and outcome, and its database check.
-    engine = make_engine(settings.database_url, pool_size=2, max_overflow=0)
+    # One connection, shared by the claim, the database check (a few ms a second) and the
+    # outcome, which at worst waits for a check to end: with its worker's heartbeat, a
+    # searching worker holds 2.
+    engine = make_engine(settings.database_url, pool_size=1, max_overflow=0)
     factory = session_factory(engine)
     owner = process_name(f"rq:{os.environ.get('RQ_WORKER_ID', 'worker')[:12]}")
     try:

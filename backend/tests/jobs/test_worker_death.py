@@ -189,3 +189,20 @@ def test_a_live_worker_on_a_loaded_machine_is_not_taken_for_dead(
             assert wait_status(pg_url, job_id, FINAL_JOB, timeout=10).status == "cancelled"
     finally:
         workers.stop()
+
+
+def test_a_searching_worker_holds_two_database_connections(api, exp, pg_url, pool) -> None:
+    """Its heartbeat's (the worker's, kept open) and its horse's (claim, check, outcome):
+    the `2 × W` of docs/scaling.md's connection arithmetic."""
+    _, job_id, horse = running_search(api, exp, pg_url)
+    worker = psutil.Process(horse).parent()
+    assert worker is not None
+    time.sleep(2 * job_holders.HORSE_CHECK)  # the horse's check has run
+
+    def to_postgres(proc: psutil.Process) -> set[tuple[str, int]]:
+        """Its sockets to Postgres (the horse also has its worker's, inherited and unused)."""
+        return {c.laddr for c in proc.net_connections("tcp") if c.raddr and c.raddr.port == 5432}
+
+    assert len(to_postgres(worker) | to_postgres(psutil.Process(horse))) == 2
+    api.app.state.services.runner.cancel(job_id)
+    assert wait_status(pg_url, job_id, FINAL_JOB, timeout=10).status == "cancelled"
