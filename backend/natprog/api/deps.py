@@ -73,6 +73,12 @@ class Caller:
     async def read(self, work: Callable[[Session, StudySession], T]) -> T:
         return await self.services.read(lambda db: work(db, sessions.by_token(db, self.token)))
 
+    async def read_light(self, work: Callable[[Session, StudySession], T]) -> T:
+        """As `read`, with the session's JSON columns not loaded (`sessions.by_token_light`)."""
+        return await self.services.read(
+            lambda db: work(db, sessions.by_token_light(db, self.token))
+        )
+
     async def view(self) -> dict[str, Any]:
         """The session's view (`sessions.view_by_token`: session, config revision and active
         job in one statement)."""

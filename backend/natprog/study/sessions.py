@@ -13,7 +13,7 @@ from datetime import timedelta
 from typing import Any
 
 from sqlalchemy import Select, and_, bindparam, select
-from sqlalchemy.orm import Session, object_session
+from sqlalchemy.orm import Session, load_only, object_session
 from sqlalchemy.orm.util import identity_key
 
 from natprog.craftlite import Context, State, context
@@ -85,6 +85,34 @@ _VIEW_BY_TOKEN = (
 )
 _CONFIG_REV = select(Experiment.config_rev).where(Experiment.id == bindparam("id"))
 _CONFIG = select(Experiment.config_rev, Experiment.config).where(Experiment.id == bindparam("id"))
+
+
+# The session without its JSON columns (state, built, workspace, questionnaire): for a read
+# that needs only who the caller is, the job poll above all (every 250 ms of a search). A
+# column left out still loads if used, by a query of its own.
+_LIGHT_BY_TOKEN = (
+    select(StudySession)
+    .options(
+        load_only(
+            StudySession.id,
+            StudySession.experiment_id,
+            StudySession.status,
+            StudySession.phase,
+            StudySession.condition,
+        )
+    )
+    .where(StudySession.token == bindparam("token"))
+)
+
+
+def by_token_light(db: Session, token: str | None) -> StudySession:
+    """As `by_token` (the same 401s), loading the session's scalar identity only."""
+    if not token:
+        raise Unauthorized("missing participant token")
+    session = db.scalars(_LIGHT_BY_TOKEN, {"token": token}).first()
+    if session is None:
+        raise Unauthorized("unknown participant token")
+    return session
 
 
 def by_token(db: Session, token: str | None) -> StudySession:

@@ -175,7 +175,9 @@ async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) ->
     dependencies=PARTICIPANT_AUTH,
 )
 async def get_job(job_id: str, caller: CallerDep) -> dict[str, Any]:
-    return await caller.read(lambda db, session: search_jobs.get(db, session, job_id))
+    # The most frequent request under load: the session is read without its JSON state and
+    # workspace (a comment: the docstring is the OpenAPI description).
+    return await caller.read_light(lambda db, session: search_jobs.get(db, session, job_id))
 
 
 @router.post(
