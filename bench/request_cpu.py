@@ -42,6 +42,7 @@ from loadtest.server import Server, explosive_entries, fresh_database, seed_libr
 from loadtest.settings import ADMIN_TOKEN
 
 ADMIN = {"Authorization": f"Bearer {ADMIN_TOKEN}"}
+IDLE = "(no requests: server CPU ms per second, its background loops)"
 DP_CONFIG = {"name": "cpu", "conditions": ["dp"], "generations": 2}
 # The load test's probe experiment: r=0 is the all-A book, under which the explosive library
 # keeps a search for bread running until its timeout.
@@ -117,6 +118,9 @@ def target(label: str, db: str, tree: Path | None) -> Iterator[Target]:
         server = Server(url, Path(tmp), workers=1, embeddings=False)
         if tree is not None:  # imported before the editable install's finder
             server.env["PYTHONPATH"] = str(tree / "backend")
+        # One participant sending hundreds of events a second: past the per-session allowance
+        # (a 429 costs less than an event written, and would flatter the figure).
+        server.env.update(NATPROG_EVENT_BURST="1000000", NATPROG_EVENT_BURST_BYTES="1000000000")
         server.start()
         try:
             c = httpx.Client(base_url=server.base, timeout=30)
@@ -155,6 +159,12 @@ def measure(db: str, n: int, rounds: int, old: Path | None) -> dict[str, dict[st
         names = list(targets[0].calls)
         out: dict[str, dict[str, list[float]]] = {t.label: {} for t in targets}
         for r in range(rounds):
+            for t in targets:  # what the background loops cost without requests
+                proc = psutil.Process(t.server.pid)
+                before = sum(proc.cpu_times()[:2])
+                time.sleep(1.0)
+                idle = sum(proc.cpu_times()[:2]) - before
+                out[t.label].setdefault(IDLE, []).append(idle)
             for name in names:
                 order = targets if r % 2 == 0 else targets[::-1]
                 for t in order:
@@ -179,7 +189,7 @@ def main() -> None:
         f"load average {load0:.2f} before / {psutil.getloadavg()[0]:.2f} after, {sys.argv}"
     )
     labels = list(out)
-    names = [k for k in out[labels[-1]] if not k.startswith("lat:")]
+    names = [k for k in out[labels[-1]] if not k.startswith("lat:") and k != IDLE]
     headers = ["endpoint"]
     for label in labels:
         headers += [f"CPU ms, median ({label})", f"min–max ({label})", f"latency p50 ({label})"]
@@ -191,6 +201,11 @@ def main() -> None:
             p50 = 1000 * statistics.median(out[label]["lat:" + name])
             row += [f"{statistics.median(cpu):.2f}", f"{min(cpu):.2f}–{max(cpu):.2f}", f"{p50:.2f}"]
         rows.append(row)
+    idle = [IDLE]
+    for label in labels:
+        per_s = [1000 * x for x in out[label][IDLE]]
+        idle += [f"{statistics.median(per_s):.1f}", f"{min(per_s):.1f}–{max(per_s):.1f}", ""]
+    rows.append(idle)
     print(f"{args.rounds} batches of {args.n} requests per endpoint and server")
     print(markdown_table(headers, rows))
 
