@@ -13,8 +13,9 @@ What happens to a job, and who reports it:
   the worker records "cancelled". A search still running `cancel_grace` seconds later is
   stopped hard with RQ's stop-job command (its work horse is killed) and reported here as
   "cancelled", with `error` saying it was stopped hard;
-- its worker dies: its heartbeat stops and the API's sweep reports "error" (see
-  `natprog.study.job_holders`);
+- its work horse dies: the worker sees it exit and records "error" at once;
+- its worker dies (the horse with it), or the machine goes silent: the worker's heartbeat
+  stops and the API's sweep reports "error" within 5 s (see `natprog.study.job_holders`);
 - Redis unreachable: `submit` raises `QueueUnavailable` (the server answers 503 and records
   the job as an error); running searches go on and record their outcomes in the database.
 """

@@ -2,10 +2,14 @@
 
 Every queued or running job names its holder (`PlannerJob.owner`) — the API process whose
 local pool runs it, "rq:queued" while it waits in the Redis queue, or the RQ worker running
-it — and the holder refreshes the job's `heartbeat_at` every `HEARTBEAT` seconds. A job whose
-heartbeat is older than the stale limit has lost its holder (a process killed outright leaves
-no other trace): the sweep fails it, so its participant sees an error and may search again
-within seconds rather than being refused for the full solver limit.
+it — and the holder refreshes the job's `heartbeat_at` every `HEARTBEAT` seconds (an RQ
+worker: every `WORKER_BEAT`, from its main process). A job whose heartbeat is older than the
+stale limit has lost its holder (a process killed outright leaves no other trace): the sweep
+fails it, so its participant sees an error and may search again within seconds rather than
+being refused for the full solver limit.
+
+Heartbeats carry the writer's clock and the sweep compares them with its own: the machines'
+clocks must agree (NTP) to well under a second, a fraction of a worker's 3 s limit.
 """
 
 from __future__ import annotations
@@ -30,12 +34,12 @@ STALE = 5.0
 # An RQ worker's jobs are kept alive by the worker's own main process, not by the work horse:
 # it is idle while its horse searches, runs at nice 0 (only the horse is niced) and shares no
 # GIL with the search, so its beat (every WORKER_BEAT s) does not lag with the search's CPU
-# priority. Measured at 4-8 CPU burners on 2 cores (bench/RESULTS.md §14): its heartbeat's age
-# stays under 1 s, where the horse's (nice 10) reached 4 s. A worker killed outright, its
-# horse with it (the horse dies with its worker: PR_SET_PDEATHSIG), or a machine gone silent
-# then ends as an error within STALE_WORKER + HEARTBEAT (+ the sweep's own run) of its last
-# beat: under 5 s of the kill, as issue 11 asks. A horse that dies alone is reported at once
-# by its worker, which sees it exit.
+# priority. Measured with 4-12 CPU burners at nice 0 on 2 cores, load up to 16
+# (bench/RESULTS.md §14): its heartbeat's age stayed under 1.35 s, where a nice-10 horse's
+# reached 4 s. A worker killed outright (its horse dies with it: PR_SET_PDEATHSIG), or a
+# machine gone silent, then ends as an error within STALE_WORKER + HEARTBEAT (+ the sweep's
+# own run) of its last beat: 3.0-3.4 s after the kill measured, under the 5 s issue 11 asks.
+# A horse that dies alone is reported at once by its worker, which sees it exit.
 WORKER_BEAT = 0.5
 STALE_WORKER = 3.0
 # How often a searching horse looks in the database for a cancel Redis could not deliver, or

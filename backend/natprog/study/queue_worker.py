@@ -193,7 +193,7 @@ class _KeepAlive:
 
     def __exit__(self, *exc: object) -> None:
         self._stop.set()
-        self._thread.join()
+        self._thread.join(timeout=10)  # a beat stuck on an unreachable database: leave it
 
     def _run(self) -> None:
         while True:
