@@ -23,6 +23,7 @@ import pytest
 from fastapi.testclient import TestClient
 from redis import Redis
 from rq import Worker
+from sqlalchemy.engine import Engine
 
 from natprog.api.main import create_app
 from natprog.db import make_engine, session_factory
@@ -118,27 +119,35 @@ def queued_row(database_url: str, session_id: int) -> str:
     )
 
 
-def job_row(database_url: str, job_id: str) -> PlannerJob:
-    engine = make_engine(database_url)
+def job_row(database_url: str, job_id: str, engine: Engine | None = None) -> PlannerJob:
+    own = engine is None
+    engine = engine or make_engine(database_url)
     with session_factory(engine)() as db:
         job = db.get(PlannerJob, job_id)
         assert job is not None
         db.expunge(job)
-    engine.dispose()
+    if own:
+        engine.dispose()
     return job
 
 
 def wait_status(
     database_url: str, job_id: str, statuses: tuple[str, ...], timeout: float = 30.0
 ) -> PlannerJob:
+    """The job once it is in one of `statuses`, read every 20 ms (on one connection: a new
+    one per read would cost the loaded machine more than the read)."""
     deadline = time.monotonic() + timeout
-    while True:
-        job = job_row(database_url, job_id)
-        if job.status in statuses:
-            return job
-        late = f"job {job_id} is {job.status} ({job.error}) after {timeout} s"
-        assert time.monotonic() < deadline, late
-        time.sleep(0.02)
+    engine = make_engine(database_url, pool_size=1, max_overflow=0)
+    try:
+        while True:
+            job = job_row(database_url, job_id, engine)
+            if job.status in statuses:
+                return job
+            late = f"job {job_id} is {job.status} ({job.error}) after {timeout} s"
+            assert time.monotonic() < deadline, late
+            time.sleep(0.02)
+    finally:
+        engine.dispose()
 
 
 def age(job: PlannerJob) -> timedelta:
