@@ -110,7 +110,10 @@ def stop_workers(proc: subprocess.Popen[bytes]) -> None:
         family = psutil.Process(proc.pid).children(recursive=True)
     except psutil.Error:
         family = []
-    for p in [*family, psutil.Process(proc.pid)]:
+    # The group at once: a pool whose workers die one by one starts replacements.
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(proc.pid, signal.SIGKILL)
+    for p in family:  # work horses: in groups of their own
         with contextlib.suppress(psutil.Error):
             p.kill()
     proc.wait(10)

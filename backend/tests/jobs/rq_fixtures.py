@@ -79,11 +79,16 @@ class Workers:
             time.sleep(0.1)
 
     def stop(self) -> None:
+        """The pool's whole process group at once (killing its workers one by one first had
+        the pool start replacements that outlived it), then the work horses, which are in
+        groups of their own."""
         try:
             family = psutil.Process(self.proc.pid).children(recursive=True)
         except psutil.Error:
             family = []
-        for p in [*family, self.proc]:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        for p in family:
             with contextlib.suppress(ProcessLookupError, psutil.Error):
                 os.kill(p.pid, signal.SIGKILL)
         self.proc.wait(10)
