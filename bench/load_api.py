@@ -72,7 +72,7 @@ from pathlib import Path
 
 from loadtest.report import section, write_json, write_results
 from loadtest.scenario import run_one
-from loadtest.settings import NATPROG
+from loadtest.settings import ARRIVAL_SPREAD, NATPROG
 
 
 def _interrupt(_signum: int, _frame: object) -> None:
@@ -95,6 +95,12 @@ def main() -> None:
     parser.add_argument(
         "--probes", type=int, default=4, help="how many of the participants are cancel probes"
     )
+    parser.add_argument(
+        "--arrival-spread",
+        type=float,
+        default=ARRIVAL_SPREAD,
+        help="participants arrive uniformly over this many seconds at the start",
+    )
     parser.add_argument("--workers", type=int, default=2, help="NATPROG_WORKERS")
     parser.add_argument(
         "--embeddings",
@@ -115,6 +121,8 @@ def main() -> None:
     args = parser.parse_args()
     if not 1 <= args.participants <= 500 or not 1 <= args.seconds <= 600:
         parser.error("--participants must be within 1–500 and --seconds within 1–600")
+    if not 0 <= args.arrival_spread < args.seconds:
+        parser.error("--arrival-spread must be shorter than --seconds (a session lasts the rest)")
     if not NATPROG.exists():
         parser.error(f"{NATPROG} not found: run `make` (or install the backend) first")
     signal.signal(signal.SIGTERM, _interrupt)

@@ -17,7 +17,8 @@ CPU is sampled for the API processes, the workers (and their work horses) and th
 Postgres backends; the API's CPU per request is its CPU time over the steady phase divided by
 the participant requests answered.
 
-Run: .venv/bin/python bench/load_scale.py [--participants 200] [--seconds 60]
+Run: .venv/bin/python bench/load_scale.py [--participants 200] [--seconds 120]
+     [--arrival-spread 30]
      [--api-processes 2] [--worker-processes 2]
 """
 
@@ -191,12 +192,19 @@ def write(outcome: Outcome, extra: dict[str, Any], args: argparse.Namespace) -> 
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--participants", type=int, default=200)
-    parser.add_argument("--seconds", type=float, default=60.0)
+    # Each participant is in the task for seconds − arrival spread: 90 s, all 200 at once
+    # from 30 s to 90 s.
+    parser.add_argument("--seconds", type=float, default=120.0)
     parser.add_argument("--probes", type=int, default=8)
+    # A study of 200 places filling in 30 s (6.7 arrivals a second) — Prolific fills one in
+    # minutes; a burst of arrivals at once is load_api.py's separate burst measurement.
+    parser.add_argument("--arrival-spread", type=float, default=30.0)
     parser.add_argument("--api-processes", type=int, default=2)
     parser.add_argument("--worker-processes", type=int, default=2)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
+    if not 0 <= args.arrival_spread < args.seconds / 2:
+        parser.error("--arrival-spread must be under half of --seconds, so that all overlap")
     # What load_api.py's parts read from their arguments.
     args.embeddings, args.burst, args.workers = False, False, args.worker_processes
     signal.signal(signal.SIGTERM, lambda *_: signal.raise_signal(signal.SIGINT))

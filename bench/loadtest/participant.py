@@ -14,7 +14,6 @@ import httpx
 from loadtest.metrics import CancelSample, JobSample, Metrics
 from loadtest.server import seed_library
 from loadtest.settings import (
-    ARRIVAL_SPREAD,
     AWAY,
     CANCEL_DELAY,
     CANCEL_POLL,
@@ -124,6 +123,7 @@ class Run:
     deadline: float  # monotonic: the last participant's time is up
     hard_deadline: float  # monotonic: every loop stops by this
     workspace: bool  # the server has PUT /api/session/workspace
+    arrival_spread: float  # participants arrive uniformly over this many seconds
     probe_entries: list[dict[str, Any]]
 
 
@@ -145,11 +145,11 @@ class Participant:
         self.goals: list[str] = []
         self.workspace_rev = 0
         self.macros: list[str] = []
-        # Arrivals are spread over ARRIVAL_SPREAD seconds and every session lasts as long, so
+        # Arrivals are spread over `arrival_spread` seconds and every session lasts as long, so
         # the ends are spread too: 50 questionnaires submitted in the same instant would be a
         # burst that a real study (each session with its own timer) does not see.
-        self.arrival = self.rng.uniform(0.0, ARRIVAL_SPREAD)
-        self.end = run.deadline - ARRIVAL_SPREAD + self.arrival
+        self.arrival = self.rng.uniform(0.0, run.arrival_spread)
+        self.end = run.deadline - run.arrival_spread + self.arrival
 
     # -- helpers ----------------------------------------------------------------------------
     def time_left(self) -> float:

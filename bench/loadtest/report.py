@@ -221,7 +221,8 @@ def section(o: Outcome, args: argparse.Namespace, *, echo: bool) -> str:
         f"### {title}",
         "",
         f"{o.info.get('regular', 0)} participants ({_modes(o.info)}) and "
-        f"{o.info.get('probes', 0)} cancel probes for {args.seconds:.0f} s: {load_requests} "
+        f"{o.info.get('probes', 0)} cancel probes for {args.seconds:.0f} s, arriving over the "
+        f"first {args.arrival_spread:g} s: {load_requests} "
         f"participant requests ({load_requests / max(o.wall, 1e-9):.0f}/s), "
         f"{m.finished} sessions finished with a completion code; entries {dict(m.entries)}. "
         f"Workspace saves {'on' if o.info.get('workspace') else 'off (no such endpoint)'}. "

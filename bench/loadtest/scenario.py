@@ -185,6 +185,7 @@ async def drive(
             deadline=now + args.seconds,
             hard_deadline=now + args.seconds + DRAIN_CAP,
             workspace=workspace,
+            arrival_spread=args.arrival_spread,
             probe_entries=explosive_entries() if probes else [],
         )
         info.update(workspace=workspace, probes=probes, regular=regular)
