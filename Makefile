@@ -41,8 +41,9 @@ test-backend: $(STAMP) redis deploy-tools
 	cd backend && ../$(VENV)/bin/mypy  # config in backend/pyproject.toml: 0 errors
 	cd backend && ../$(PY) -m pytest
 
-# The planner-queue tests use the Redis at 127.0.0.1:6379 (databases 1-4) and start
-# redis-servers of their own: install Debian's when missing, and start one if none answers.
+# The planner-queue tests use the Redis at 127.0.0.1:6379 (databases 1-3 and 5; the
+# benchmarks use 4, 6 and 12) and start redis-servers of their own: install Debian's when
+# missing, and start one if none answers.
 redis:
 	command -v redis-server >/dev/null || (apt-get update -qq && apt-get install -y -qq redis-server >/dev/null)
 	redis-cli -p 6379 ping >/dev/null 2>&1 || redis-server --port 6379 --save '' --daemonize yes

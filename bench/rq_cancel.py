@@ -3,13 +3,13 @@ final state is in the database, on the server's clock and on the client's.
 
 Why: the issue's target is p99 < 100 ms from the cancel request to the job's final state in
 the database, with searches on `natprog worker` processes and the cancel carried over Redis
-(API → publish → the work horse's listener → the planner's cancel flag → the worker writes
-"cancelled"). The app (RQ runner) runs in this process; the workers are a real `natprog
-worker --processes 2` pool at their default nice 10, on a fresh Postgres database and Redis
-database 2. Each search is the explosive one (it runs until cancelled), started, left running
-0.2–0.5 s, then cancelled; `server` is the job's `finished_at` minus the time the cancel
-request arrived (its `job_cancel_requested` event), `client` is POST sent → a 20 ms poll of the
-database reads the final state.
+(API → publish → the worker's cancel subscription → its search process's cancel flag → the
+worker writes "cancelled"). The app (RQ runner) runs in this process; the workers are a real
+`natprog worker --processes 2` pool (search processes at their default nice 10), on a fresh
+Postgres database and Redis database 6 (the benchmarks'). Each search is the explosive one
+(it runs until cancelled), started, left running 0.2–0.5 s, then cancelled; `server` is the
+job's `finished_at` minus the time the cancel request arrived (its `job_cancel_requested`
+event), `client` is POST sent → a 20 ms poll of the database reads the final state.
 
 Run: .venv/bin/python bench/rq_cancel.py [--n 40]
 """
@@ -34,7 +34,6 @@ from tests.jobs.rq_fixtures import (  # noqa: E402
     in_task,
     launch,
     queued_row,
-    redis_db,
     rq_app,
     wait_status,
 )
@@ -43,6 +42,7 @@ from common import machine_info, markdown_table  # noqa: E402
 from natprog.db import make_engine, session_factory  # noqa: E402
 from natprog.db.models import Event, PlannerJob  # noqa: E402
 from natprog.study.states import FINAL_JOB  # noqa: E402
+from rq_throughput import bench_queue  # noqa: E402
 
 
 def pct(values: list[float], q: float) -> float:
@@ -59,7 +59,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         db = fresh_database("postgres", Path(tmp))
         url = next(db)
-        queue = redis_db(2)
+        queue = bench_queue(6)
         queue_url = next(queue)
         workers = Workers(url, queue_url, processes=2)
         client, server, statuses = [], [], []

@@ -57,8 +57,9 @@ class Slots:
     """A fixed number of worker slots; `workers[slot]` is None while it awaits a replacement,
     due at `restart_at[slot]`."""
 
-    def __init__(self, ctx: SpawnContext) -> None:
+    def __init__(self, ctx: SpawnContext, options: dict[str, Any] | None = None) -> None:
         self._ctx = ctx
+        self._options = options or {}  # keyword arguments of each worker's `main`
         self.workers: list[PoolWorker | None] = []
         self.restart_at: dict[int, float] = {}
         self._restart_delay: dict[int, float] = {}
@@ -85,6 +86,7 @@ class Slots:
         process = self._ctx.Process(
             target=worker_module.main,
             args=(tasks, child_end, flag),
+            kwargs=self._options,
             name=f"planner-worker-{slot}",
             daemon=True,  # never outlive the server, even if it forgets to shut down
         )

@@ -11,11 +11,11 @@ What happens to a job, and who reports it:
 - cancelled while running: the cancel is published on Redis (and left as a key, for a worker
   that subscribes late); the worker's search sees it through the planner's cancel flag and
   the worker records "cancelled". A search still running `cancel_grace` seconds later is
-  stopped hard with RQ's stop-job command (its work horse is killed) and reported here as
-  "cancelled", with `error` saying it was stopped hard;
-- its work horse dies: the worker sees it exit and records "error" at once;
-- its worker dies (the horse with it), or the machine goes silent: the worker's heartbeat
-  stops and the API's sweep reports "error" within 5 s (see `natprog.study.job_holders`);
+  stopped hard with RQ's stop-job command (the worker kills its search process and starts a
+  fresh one) and reported here as "cancelled", with `error` saying it was stopped hard;
+- its search process dies: the worker sees it exit and records "error" at once;
+- its worker dies (the search process with it), or the machine goes silent: the worker's
+  heartbeat stops and the API's sweep reports "error" within 5 s (`natprog.study.job_holders`);
 - Redis unreachable: `submit` raises `QueueUnavailable` (the server answers 503 and records
   the job as an error); running searches go on and record their outcomes in the database.
 """
@@ -48,7 +48,8 @@ CANCEL_KEY_TTL = 3600
 HOLDER = "rq:queued"  # the holder recorded on a job while it waits in the queue
 RUN_FUNCTION = "natprog.study.queue_worker.run_search"
 CANCEL_GRACE = 2.0
-# RQ kills a work horse that runs this long past the search's own timeout (a stuck search).
+# RQ's job timeout: this long past the search's own timeout, the worker kills its search
+# process and records an error (a stuck search).
 JOB_TIMEOUT_MARGIN = 30
 # After Redis failed, submits fail at once for this long instead of each holding a request
 # thread for the connection timeout (2 s): an outage must not fill the API's thread pool.

@@ -14,12 +14,14 @@ Messages to the parent, on the worker's own pipe:
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import math
 import os
 import pickle
 import queue
 import signal
+import sys
 import time
 from multiprocessing import parent_process
 from multiprocessing.connection import Connection
@@ -133,15 +135,52 @@ def execute(request: PlanRequest, cancelled: CancelFlag) -> JobOutcome:
     return outcome(JobStatus(result.status), result.to_json(), None)
 
 
-def main(tasks: TaskQueue, results: Connection, cancelled: CancelFlag) -> None:
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with(parent: int) -> None:
+    """Have the kernel SIGKILL this process when `parent` (its creating thread) dies (Linux).
+
+    An RQ worker's search process must not outlive its worker: it would search on with
+    nobody to stop it hard or keep its job alive. Elsewhere (no prctl) it notices its
+    parent's death within PARENT_CHECK once idle, and its outcome goes nowhere.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            log.warning("prctl(PR_SET_PDEATHSIG) failed: errno %d", ctypes.get_errno())
+            return
+    except (OSError, AttributeError):
+        log.warning("prctl is unavailable: a search process may outlive its worker")
+        return
+    if os.getppid() != parent:
+        os._exit(1)  # the parent died before the prctl
+
+
+def main(
+    tasks: TaskQueue,
+    results: Connection,
+    cancelled: CancelFlag,
+    *,
+    nice: int = 0,
+    die_with_parent: int | None = None,
+) -> None:
     """The worker loop: one pickled PlanRequest at a time from `tasks`, until None.
 
     The server clears `cancelled` before it hands over each job (clearing it here, after the
     job is taken, would lose a cancel sent between hand-over and take-up). SIGINT is ignored:
     Ctrl-C in the server's terminal reaches the whole process group, and the server stops its
-    workers itself.
+    workers itself. An RQ worker's search process (`natprog.study.queue_worker`) also dies
+    with its worker (`die_with_parent`, the worker's pid) and searches at a lower CPU
+    priority (`nice`), so that API processes on the same machine come first.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if die_with_parent is not None:
+        die_with(die_with_parent)
+    if nice:
+        os.nice(nice)
     results.send(("ready", os.getpid()))
     parent = parent_process()
     while True:

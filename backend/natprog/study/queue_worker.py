@@ -1,17 +1,29 @@
 """`natprog worker`: planner searches taken from the RQ queue, with their outcomes written to
 the database by the worker itself (see `natprog.jobs.rq_runner` for the API's side).
 
-Each worker process runs one search at a time, in a work horse RQ forks per job. The horse
-claims the job in the database (exactly one claim wins), listens for the cancel on Redis (and,
-every second, in the database, in case Redis cannot deliver it), and records the outcome with
-the API's own `apply_outcome`: what a search finds is recorded even while no API process is up.
+Each worker process runs one search at a time. It does not fork per job: RQ's fork, a new
+engine, Redis connection, cancel subscription and thread per job cost 35-67 ms of CPU per job
+(bench/RESULTS.md §15), where a quick search takes under 1 ms. A worker process instead owns,
+for its whole life, two database connections (claim and outcome; heartbeat), one cancel
+subscription on RQ's own pubsub connection, and ONE search process: a child of the local
+pool's kind (`natprog.jobs.pool`, `natprog.jobs.worker.main`), spawned without the web or
+database stacks, niced to NATPROG_WORKER_NICE and killed by the kernel if its worker dies.
+The worker claims the job in the database (exactly one claim wins), hands the request to the
+child, keeps the job alive and looks for a cancel in the database (in case Redis cannot
+deliver it) while the child searches, and records the outcome with the API's own
+`apply_outcome`: what a search finds is recorded even while no API process is up.
 
-How a worker's death is seen (each ends the job as an error, see `job_holders`):
-- the horse dies alone (OOM, kill -9): its worker sees it exit and records the error at once;
-- the worker dies: its horse dies with it (PR_SET_PDEATHSIG), and the job's heartbeat stops.
-  The heartbeat is written by the worker's main process, not by the horse: idle while the
-  horse searches, not niced (only the horse runs at NATPROG_WORKER_NICE) and without the
-  search's GIL, it keeps beating on a saturated machine, so the stale limit can be short;
+How a search is stopped or lost (each ends the job, see `job_holders`):
+- cancelled: the cancel arrives on Redis (or in the database) and sets the child's flag;
+- stopped hard (RQ's stop-job command, for a search that ignores its cancel): the worker
+  SIGKILLs the child (`kill_horse`) and starts a fresh one; the API reports "cancelled";
+- past RQ's job timeout (a stuck search): the worker kills the child and records an error;
+- the child dies alone (OOM, kill -9): the worker sees its pipe close and records the error
+  at once, then starts a fresh child;
+- the worker dies: its child dies with it (PR_SET_PDEATHSIG) and the job's heartbeat stops.
+  The heartbeat is written by the worker's main process, not by the child: idle while the
+  child searches, not niced and without the search's GIL, it keeps beating on a saturated
+  machine, so the stale limit can be short;
 - the machine is lost or cut off: the heartbeat stops too.
 
 Nothing here imports torch or the web stack: similarities arrive computed in the request.
@@ -19,235 +31,392 @@ Nothing here imports torch or the web stack: similarities arrive computed in the
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import os
-import signal
-import sys
+import pickle
+import secrets
+import socket
 import threading
+import time
+from multiprocessing import get_context
+from multiprocessing.connection import wait
 from typing import Any
 
 from redis import Redis
 from redis.exceptions import RedisError
-from rq import Worker
+from rq import SimpleWorker
 from rq.worker_pool import WorkerPool
 from sqlalchemy.engine import Engine
 
 from natprog.db import make_engine, session_factory
 from natprog.db.models import PlannerJob
+from natprog.jobs.pool import PoolWorker, Slots, exit_reason
 from natprog.jobs.rq_runner import CANCEL_CHANNEL, CANCEL_KEY, QUEUE, connect
-from natprog.jobs.runner import JobOutcome, PlanRequest, process_name
-from natprog.jobs.worker import execute
-from natprog.planning.search import release
+from natprog.jobs.runner import JobOutcome, PlanRequest
 from natprog.settings import get_settings
 from natprog.study import job_holders, search_jobs
 
 log = logging.getLogger(__name__)
 
-
-class _Cancel:
-    """The planner's cancel flag for one search: set by the Redis listener or the heartbeat."""
-
-    def __init__(self) -> None:
-        self._event = threading.Event()
-
-    def set(self) -> None:
-        self._event.set()
-
-    def is_set(self) -> bool:
-        return self._event.is_set()
+# How long the worker waits at a time for its child's outcome (it also wakes when the child
+# dies); RQ's job timeout (SIGALRM) interrupts the wait.
+POLL = 1.0
 
 
-def _listen(redis: Redis, job_id: str, flag: _Cancel) -> Any:
-    """Subscribe to cancels before checking the cancel key, so none falls in between."""
+class StoppedHard(Exception):
+    """The search was stopped by RQ's stop-job command: RQ records the job as stopped, and
+    the API (which sent the command) reports it as cancelled."""
+
+
+class _ChildDied(Exception):
+    """The search process died while it ran the job (OOM, kill -9)."""
+
+
+class Searcher:
+    """The worker's one search process, started once and replaced only when it dies or is
+    killed: one slot of the local pool's `Slots`, running `natprog.jobs.worker.main`.
+
+    Started and replaced from the worker's main thread only: PR_SET_PDEATHSIG fires when the
+    thread that started the child exits, and the main thread lives as long as the worker.
+    `kill` may be called from any thread (RQ's command listener).
+    """
+
+    def __init__(self, nice: int) -> None:
+        ctx = get_context("spawn")
+        self._slots = Slots(ctx, {"nice": nice, "die_with_parent": os.getpid()})
+        self._slots.workers = [None]
+        self._slots.restart_at = {0: 0.0}
+        self.started = 0  # search processes started by this worker
+
+    def child(self) -> PoolWorker:
+        """The live child, started (after the pool's back-off, if one died before it got
+        going) if there is none."""
+        w = self._slots.workers[0]
+        if w is not None and not w.dead and w.process.is_alive():
+            return w
+        if w is not None:
+            self._slots.discard(w)
+        delay = self._slots.restart_at.get(0, 0.0) - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        self._slots.restart_at.pop(0, None)
+        w = self._slots.spawn(0)
+        self._slots.workers[0] = w
+        self.started += 1
+        if self.started > 1:
+            log.info("search process %d started (replacement %d)", w.pid, self.started - 1)
+        return w
+
+    def prestart(self) -> None:
+        """Start the child now, so that its imports overlap with waiting for a job."""
+        if self._slots.workers[0] is None and time.monotonic() >= self._slots.restart_at.get(0, 0):
+            self.child()
+
+    def kill(self, w: PoolWorker) -> None:
+        try:
+            if not w.dead and w.process.is_alive():
+                w.process.kill()
+        except ValueError:
+            pass  # discarded (and closed) by the main thread meanwhile: dead already
+
+    def discard(self, w: PoolWorker) -> None:
+        if self._slots.workers[0] is w:
+            self._slots.discard(w)
+
+    def close(self) -> None:
+        w = self._slots.workers[0]
+        if w is not None:
+            self._slots.discard(w)
+        self._slots.restart_at.clear()
+
+    def run(self, w: PoolWorker, request: PlanRequest) -> JobOutcome:
+        """Hand `request` to child `w` and wait for its outcome; _ChildDied if it dies first.
+        The caller has cleared its cancel flag."""
+        w.job = request.job_id
+        try:
+            w.tasks.put(pickle.dumps(request))
+            while True:
+                ready = wait([w.results, w.process.sentinel], POLL)
+                if not ready:
+                    continue
+                if w.results in ready or w.results.poll():
+                    try:
+                        kind, value = w.results.recv()
+                    except (EOFError, OSError):
+                        raise self._died(w) from None
+                    if kind == "ready":
+                        w.ready_after = time.monotonic() - w.spawned
+                    elif kind == "done":
+                        w.jobs_done += 1
+                        assert isinstance(value, JobOutcome)
+                        return value
+                    continue
+                raise self._died(w)
+        finally:
+            w.job = None
+
+    def _died(self, w: PoolWorker) -> _ChildDied:
+        w.process.join(1.0)
+        reason = exit_reason(w.process.exitcode)
+        self.discard(w)
+        return _ChildDied(reason)
+
+
+class _Beat:
+    """The heartbeat of the job the worker runs, every WORKER_BEAT seconds, and its look in
+    the database for a cancel Redis could not deliver (or for the job having been ended
+    without it) every HORSE_CHECK seconds: one thread and one connection for the worker's
+    life, beating only while a job runs."""
+
+    def __init__(self, engine: Engine, runtime: Runtime) -> None:
+        self._factory = session_factory(engine)
+        self._runtime = runtime
+        self._cond = threading.Condition()
+        self._job: tuple[str, str] | None = None
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="job-heartbeat", daemon=True)
+        self._thread.start()
+
+    def watch(self, job_id: str, owner: str) -> None:
+        with self._cond:
+            self._job = (job_id, owner)
+            self._cond.notify()
+
+    def unwatch(self) -> None:
+        with self._cond:
+            self._job = None
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._job = None
+            self._cond.notify()
+
+    def _run(self) -> None:
+        checks_every = max(1, round(job_holders.HORSE_CHECK / job_holders.WORKER_BEAT))
+        while True:
+            with self._cond:
+                while self._job is None and not self._closed:
+                    self._cond.wait()
+                if self._closed or self._job is None:
+                    return
+                job = self._job
+            beats = 0
+            while True:
+                time.sleep(job_holders.WORKER_BEAT)
+                with self._cond:
+                    if self._job != job or self._closed:
+                        break
+                job_id, owner = job
+                beats += 1
+                try:
+                    with self._factory() as db:
+                        job_holders.keep_alive(db, job_id)
+                        state = (
+                            job_holders.check(db, job_id, owner)
+                            if beats % checks_every == 0
+                            else False
+                        )
+                    if state is None or state:
+                        self._runtime.cancel(job_id)  # cancelled, or no longer ours: stop
+                except Exception:
+                    log.exception("heartbeat of job %s failed", job_id)
+
+
+class Runtime:
+    """What a worker process keeps for its whole life: its connections, its heartbeat
+    thread, its search process, and the job it runs (for the cancel listener)."""
+
+    def __init__(self, name: str, redis: Redis | None) -> None:
+        settings = get_settings()
+        self.name = name
+        self.redis = redis
+        # Two connections, opened once: claims and outcomes on one, the heartbeat (and the
+        # database cancel check) on the other, so that a slow outcome never delays a beat.
+        # A searching worker holds 2: the `2 × W` of docs/scaling.md.
+        self._engine = make_engine(settings.database_url, pool_size=1, max_overflow=0)
+        self._beat_engine = make_engine(settings.database_url, pool_size=1, max_overflow=0)
+        self._factory = session_factory(self._engine)
+        self.searcher = Searcher(settings.worker_nice)
+        self._beat = _Beat(self._beat_engine, self)
+        self._lock = threading.Lock()
+        self._current: tuple[str, PoolWorker] | None = None
+        self._killed: str | None = None  # the job whose child `kill_current` killed
+
+    def cancel(self, job_id: str) -> None:
+        """Set the cancel flag of `job_id`'s search, if it is the one running here."""
+        with self._lock:
+            if self._current is not None and self._current[0] == job_id:
+                self._current[1].cancelled.set()
+
+    def kill_current(self) -> None:
+        """SIGKILL the running search's process (the hard stop)."""
+        with self._lock:
+            if self._current is None:
+                return
+            job_id, w = self._current
+            self._killed = job_id
+        self.searcher.kill(w)
+
+    def run(self, request: PlanRequest, stopped: Any = None) -> str:
+        """Claim, search, record; the job's final status (or why it was not run).
+
+        `stopped()` says whether RQ asked for this job to be stopped (its stop-job command).
+        """
+        job_id = request.job_id
+        w = self.searcher.child()
+        # The holder names the search process's pid (what a test or an operator would kill).
+        owner = f"rq:{self.name[:12]}:{socket.gethostname()}:{w.pid}:{secrets.token_hex(3)}"
+        with self._factory() as db:
+            if not job_holders.claim(db, job_id, owner):
+                return "not run: no longer queued"
+        with self._lock:
+            w.cancelled.clear()  # before the hand-over: a cancel from now on is kept
+            self._current = (job_id, w)
+            self._killed = None
+        self._beat.watch(job_id, owner)
+        try:
+            if self.redis is not None:
+                try:
+                    if self.redis.exists(CANCEL_KEY.format(job_id)):
+                        w.cancelled.set()  # published before this job was current here
+                except RedisError:
+                    log.warning("cancels for job %s come from the database only", job_id)
+            try:
+                outcome = self.searcher.run(w, request)
+            except _ChildDied as died:
+                with self._lock:
+                    killed = self._killed == job_id
+                if killed and (stopped is None or stopped()):
+                    raise StoppedHard(
+                        f"job {job_id} stopped hard: its search process was killed"
+                    ) from None
+                self._finish(job_id, f"worker crashed ({died}) while running the job")
+                return "error"
+            except BaseException as err:
+                # RQ's job timeout (a stuck search), or the worker's cold shutdown.
+                self.searcher.kill(w)
+                self.searcher.discard(w)
+                self._finish(job_id, f"the search was stopped by its worker: {err}")
+                raise
+            with self._factory() as db:
+                search_jobs.apply_outcome(db, outcome)
+            return outcome.status
+        finally:
+            # Only once the outcome is recorded: the sweep must not take the job for lost.
+            self._beat.unwatch()
+            with self._lock:
+                self._current = None
+            self.searcher.prestart()  # a replaced child starts while the worker waits
+
+    def _finish(self, job_id: str, reason: str) -> None:
+        try:
+            with self._factory() as db:
+                row = db.get(PlannerJob, job_id)
+                if row is not None:
+                    job_holders.finish(db, row, "error", reason)
+        except Exception:
+            log.exception("could not record the end of job %s", job_id)
+
+    def close(self) -> None:
+        self._beat.close()
+        self.searcher.close()
+        self._engine.dispose()
+        self._beat_engine.dispose()
+
+
+_runtime: Runtime | None = None  # the worker process's, while its PlannerWorker works
+
+
+def _listen(redis: Redis, runtime: Runtime) -> Any:
+    """A cancel subscription of its own, for a search run outside a PlannerWorker."""
     pubsub = redis.pubsub(ignore_subscribe_messages=True)
 
     def on_message(message: dict[str, Any]) -> None:
-        if message.get("data") in (job_id, job_id.encode()):
-            flag.set()
+        data = message.get("data")
+        runtime.cancel(data.decode() if isinstance(data, bytes) else str(data))
 
     pubsub.subscribe(**{CANCEL_CHANNEL: on_message})
     pubsub.get_message(timeout=1.0)  # the subscription's confirmation: it is active now
-    if redis.exists(CANCEL_KEY.format(job_id)):
-        flag.set()
     return pubsub.run_in_thread(sleep_time=0.02, daemon=True)
 
 
-def _watch(factory: Any, job_id: str, owner: str, flag: _Cancel, stop: threading.Event) -> None:
-    """Stop the search if its cancel is in the database only, or the job is no longer ours."""
-    while not stop.wait(job_holders.HORSE_CHECK):
-        try:
-            with factory() as db:
-                state = job_holders.check(db, job_id, owner)
-            if state is None or state:
-                flag.set()  # cancelled, or no longer ours (failed as lost): stop searching
-        except Exception:
-            log.exception("database check of job %s failed", job_id)
-
-
 def run_search(request: PlanRequest) -> str:
-    """The RQ job: claim, search, record. Returns the job's final status (or why not run)."""
+    """The RQ job: claim, search, record. Returns the job's final status (or why not run).
+
+    In a PlannerWorker it runs on the worker's own connections and search process. Called
+    anywhere else (a plain RQ worker, a script), it sets them up for this one search."""
+    if _runtime is not None:
+        worker = _worker
+        return _runtime.run(
+            request, stopped=lambda: worker is None or worker._stopped_job_id == request.job_id
+        )
     settings = get_settings()
-    # One connection, shared by the claim, the database check (a few ms a second) and the
-    # outcome, which at worst waits for a check to end: with its worker's heartbeat, a
-    # searching worker holds 2.
-    engine = make_engine(settings.database_url, pool_size=1, max_overflow=0)
-    factory = session_factory(engine)
-    owner = process_name(f"rq:{os.environ.get('RQ_WORKER_ID', 'worker')[:12]}")
+    redis = connect(settings.queue_url) if settings.queue_url else None
+    runtime = Runtime("worker", redis)
+    listener = None
     try:
-        with factory() as db:
-            if not job_holders.claim(db, request.job_id, owner):
-                return "not run: no longer queued"
-        flag = _Cancel()
-        listener = None
-        redis = connect(settings.queue_url) if settings.queue_url else None
         if redis is not None:
             try:
-                listener = _listen(redis, request.job_id, flag)
+                listener = _listen(redis, runtime)
             except RedisError:
                 log.warning("cancels for job %s come from the database only", request.job_id)
-        stop = threading.Event()
-        watch = threading.Thread(
-            target=_watch, args=(factory, request.job_id, owner, flag, stop), daemon=True
-        )
-        watch.start()
-        try:
-            outcome = execute(request, flag)  # type: ignore[arg-type]
-            outcome = JobOutcome(
-                outcome.job_id,
-                outcome.status,
-                outcome.result,
-                outcome.error,
-                os.getpid(),
-                outcome.seconds,
-            )
-            stop.set()
-            with factory() as db:
-                search_jobs.apply_outcome(db, outcome)
-        finally:
-            # Only once the outcome is recorded: stopping the listener waits for its thread's
-            # read of Redis to time out (20 ms), which would delay a cancel's report.
-            stop.set()
-            if listener is not None:
-                listener.stop()
-        release()
+        return runtime.run(request)
+    finally:
+        if listener is not None:
+            listener.stop()
+        runtime.close()
         if redis is not None:
             redis.close()
-        return outcome.status
-    finally:
-        engine.dispose()
 
 
-def _record_crash(job: Any, retpid: int, ret_val: int, rusage: Any) -> None:
-    """RQ saw a work horse die (OOM, kill): fail its job now rather than at the sweep."""
-    engine = make_engine(get_settings().database_url)
-    try:
-        with session_factory(engine)() as db:
-            row = db.get(PlannerJob, job.id)
-            if row is not None:
-                reason = f"worker crashed (wait status {ret_val}) while running the job"
-                job_holders.finish(db, row, "error", reason)
-    except Exception:
-        log.exception("could not record the crash of job %s", job.id)
-    finally:
-        engine.dispose()
+_worker: PlannerWorker | None = None
 
 
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
+class PlannerWorker(SimpleWorker):
+    """An RQ worker that runs each job in its own process (no fork per job) on connections,
+    a cancel subscription and a search process it keeps for its whole life."""
 
+    def bootstrap(self, *args: Any, **kwargs: Any) -> None:
+        global _runtime, _worker
+        _runtime = Runtime(self.name, self.connection)
+        _worker = self
+        _runtime.searcher.prestart()
+        super().bootstrap(*args, **kwargs)
 
-def _die_with(parent: int) -> None:
-    """Have the kernel SIGKILL this work horse when its worker dies (Linux).
+    def subscribe(self) -> None:
+        """RQ's command channel and the cancel channel on one pubsub connection and thread:
+        subscribed once, before the first job, so a cancel published while a job runs here
+        always reaches it (one published before is found as its key)."""
 
-    RQ puts each horse in a process group of its own, so a kill of the worker's group (or of
-    the worker alone) would leave the horse searching with nobody to stop it hard or keep its
-    job alive. Elsewhere (no prctl) a horse outlives its worker and records its outcome.
-    """
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
-            log.warning("prctl(PR_SET_PDEATHSIG) failed: errno %d", ctypes.get_errno())
-            return
-    except (OSError, AttributeError):
-        log.warning("prctl is unavailable: a work horse may outlive its worker")
-        return
-    if os.getppid() != parent:
-        os._exit(1)  # the worker died before the prctl: its job ends by the heartbeat
+        def on_cancel(message: dict[str, Any]) -> None:
+            data = message.get("data")
+            if _runtime is not None and isinstance(data, bytes | str):
+                _runtime.cancel(data.decode() if isinstance(data, bytes) else data)
 
+        self.log.info("Worker %s: subscribing to %s", self.name, self.pubsub_channel_name)
+        self.pubsub = self.connection.pubsub()
+        self.pubsub.subscribe(
+            **{self.pubsub_channel_name: self.handle_payload, CANCEL_CHANNEL: on_cancel}
+        )
+        self.pubsub_thread = self.pubsub.run_in_thread(  # type: ignore[assignment]
+            sleep_time=60, daemon=True, exception_handler=self._pubsub_exception_handler
+        )
 
-class _KeepAlive:
-    """The worker's heartbeat on the job its horse runs, every WORKER_BEAT seconds, from a
-    thread of the worker's main process that lives only while the horse does."""
+    def kill_horse(self, sig: Any = None) -> None:
+        """The hard stop (RQ's stop-job command, from its listener thread): SIGKILL the
+        search process; the worker's main thread sees it die and starts a fresh one."""
+        if _runtime is not None:
+            _runtime.kill_current()
 
-    def __init__(self, engine: Engine, job_id: str) -> None:
-        self._factory = session_factory(engine)
-        self._job_id = job_id
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="job-heartbeat", daemon=True)
-
-    def __enter__(self) -> _KeepAlive:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._stop.set()
-        self._thread.join(timeout=10)  # a beat stuck on an unreachable database: leave it
-
-    def _run(self) -> None:
-        while True:
-            try:
-                with self._factory() as db:
-                    if not job_holders.keep_alive(db, self._job_id):
-                        return  # finished: nothing to keep alive
-            except Exception:
-                log.exception("heartbeat of job %s failed", self._job_id)
-            if self._stop.wait(job_holders.WORKER_BEAT):
-                return
-
-
-class PlannerWorker(Worker):
-    """An RQ worker that keeps its horse's job alive in the database, records a crashed
-    search's error at once, and runs its horses (only them) at a lower CPU priority."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        kwargs.setdefault("work_horse_killed_handler", _record_crash)
-        super().__init__(*args, **kwargs)
-        self._beat_engine: Engine | None = None
-        self._main_pid = os.getpid()
-
-    def fork_work_horse(self, job: Any, queue: Any) -> None:
-        self._main_pid = os.getpid()
-        if self._beat_engine is None:
-            # One connection, opened in this process and kept for its lifetime.
-            url = get_settings().database_url
-            self._beat_engine = make_engine(url, pool_size=1, max_overflow=0)
-        super().fork_work_horse(job, queue)
-
-    def main_work_horse(self, job: Any, queue: Any) -> None:
-        """The horse, just forked: it must not use the worker's connection, dies with its
-        worker, and searches at NATPROG_WORKER_NICE (threads it starts inherit it)."""
-        if self._beat_engine is not None:
-            self._beat_engine.dispose(close=False)  # the worker's socket: leave it to the worker
-        _die_with(self._main_pid)
-        nice = get_settings().worker_nice
-        if nice:
-            os.nice(nice)
-        super().main_work_horse(job, queue)
-
-    def monitor_work_horse(self, job: Any, queue: Any, execution: Any) -> None:
-        assert self._beat_engine is not None
-        with _KeepAlive(self._beat_engine, job.id):
-            super().monitor_work_horse(job, queue, execution)
-
-    def maintain_heartbeats(self, job: Any, execution: Any) -> None:
-        """RQ's beat to Redis while the horse works. Redis down must not end the worker: its
-        horse (which dies with it) would lose a search that can still record its outcome."""
+    def teardown(self) -> None:
+        global _runtime, _worker
         try:
-            super().maintain_heartbeats(job, execution)
-        except RedisError as err:
-            log.warning("could not reach Redis while job %s runs: %s", job.id, err)
+            super().teardown()
+        finally:
+            if _runtime is not None:
+                _runtime.close()
+            _runtime, _worker = None, None
 
     def heartbeat(self, timeout: int | None = None, pipeline: Any = None) -> None:
         super().heartbeat(timeout, pipeline)
@@ -260,8 +429,8 @@ class PlannerWorker(Worker):
 
 def run_workers(processes: int) -> None:
     """Run `processes` worker processes (restarted if they die) until SIGINT/SIGTERM. Only
-    their work horses are niced (`PlannerWorker.main_work_horse`): the workers themselves are
-    idle, and keep their horses' jobs alive."""
+    their search processes are niced (`Searcher`): the workers themselves are idle while a
+    search runs, and keep its job alive."""
     settings = get_settings()
     if not settings.queue_url:
         raise ValueError("set NATPROG_QUEUE_URL=redis://host:6379/0: the queue to take jobs from")

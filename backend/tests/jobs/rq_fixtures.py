@@ -1,8 +1,8 @@
 """Real Redis, real `natprog worker` processes and the real app with the RQ runner.
 
-Redis is the one at 127.0.0.1:6379; these tests use its databases 1–3 and 5 (4 and 6 are the
-benchmarks') and flush the one they use. Workers are `natprog worker` subprocesses with the test's
-DATABASE_URL and NATPROG_QUEUE_URL, killed (with their work horses) afterwards.
+Redis is the one at 127.0.0.1:6379; these tests use its databases 1–3 and 5 (4, 6 and 12 are
+the benchmarks') and flush the one they use. Workers are `natprog worker` subprocesses with the
+test's DATABASE_URL and NATPROG_QUEUE_URL, killed (with their search processes) afterwards.
 """
 
 from __future__ import annotations
@@ -26,9 +26,11 @@ from rq import Worker
 from sqlalchemy.engine import Engine
 
 from natprog.api.main import create_app
+from natprog.craftlite import RAW
 from natprog.db import make_engine, session_factory
-from natprog.db.models import PlannerJob, utcnow
+from natprog.db.models import PlannerJob, StudySession, utcnow
 from natprog.jobs.rq_runner import HOLDER, QUEUE
+from natprog.study.sessions import config_for, context_for
 from tests.api.conftest import Participant, launch_experiment, make_settings
 from tests.dbs import fresh_database, postgres_reachable
 from tests.jobs.job_rows import insert_job
@@ -38,7 +40,7 @@ REDIS_HOST = "redis://127.0.0.1:6379"
 
 
 def redis_db(number: int) -> Iterator[str]:
-    assert number in (1, 2, 3, 5), "the tests own Redis databases 1-3 and 5 (bench: 4, 6)"
+    assert number in (1, 2, 3, 5), "the tests own Redis databases 1-3 and 5 (bench: 4, 6, 12)"
     url = f"{REDIS_HOST}/{number}"
     r = Redis.from_url(url)
     r.flushdb()
@@ -50,16 +52,20 @@ def redis_db(number: int) -> Iterator[str]:
 class Workers:
     """A `natprog worker --processes N` pool running as a subprocess."""
 
-    def __init__(self, database_url: str, queue_url: str, processes: int = 2) -> None:
+    def __init__(
+        self, database_url: str, queue_url: str, processes: int = 2, backend: Path = BACKEND
+    ) -> None:
+        """`backend`: the backend directory whose code the workers run (a benchmark's other
+        tree, to compare)."""
         env = os.environ | {
             "DATABASE_URL": database_url,
             "NATPROG_QUEUE_URL": queue_url,
-            "PYTHONPATH": str(BACKEND),
+            "PYTHONPATH": str(backend),
         }
         self.queue_url = queue_url
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "natprog.cli", "worker", "--processes", str(processes)],
-            cwd=BACKEND,
+            cwd=backend,
             env=env,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
@@ -157,3 +163,22 @@ def wait_status(
 
 def age(job: PlannerJob) -> timedelta:
     return utcnow() - job.created_at
+
+
+def easy_search(view: dict, database_url: str) -> tuple[int, dict]:
+    """A search solved at once in this session's own book (and its plan applied): an item
+    made of two raw materials, with the hint that names them, as most of a study's searches
+    are quick. Returns the session id and the changes to `conftest.quick`'s request."""
+    engine = make_engine(database_url, pool_size=1, max_overflow=0)
+    with session_factory(engine)() as db:
+        session = db.get(StudySession, view["session_id"])
+        ctx = context_for(session, config_for(db, session))
+    engine.dispose()
+    item, (a, b) = next((i, ab) for i, ab in view["recipe_book"].items() if set(ab) <= set(RAW))
+    changes = {
+        "book_choice": ctx.book.choice,
+        "library": {"system": "np", "entries": []},
+        "goal": item,
+        "hint": f"craft {item} with {a} and {b}",
+    }
+    return int(view["session_id"]), changes

@@ -1,22 +1,22 @@
-"""An RQ job that claims its planner job and then ignores every cancel: what the hard stop
-(RQ's stop-job command) is for. Imported by the test workers from the tests package; its
-heartbeat is its worker's, as for every RQ job."""
+"""An RQ job whose search ignores every cancel: what the hard stop (RQ's stop-job command) is
+for. Imported by the test workers from the tests package.
+
+It is the worker's own `run_search` with its search process frozen (SIGSTOP) first: the child
+takes the request but never looks at its cancel flag, as a search stuck in a long step would
+not, while the worker keeps the job alive and waits for the outcome as for any search.
+"""
 
 from __future__ import annotations
 
 import os
-import time
+import signal
 
-from natprog.db import make_engine, session_factory
 from natprog.jobs.runner import PlanRequest
-from natprog.settings import get_settings
-from natprog.study import job_holders
+from natprog.study import queue_worker
 
 
-def run(request: PlanRequest) -> None:
-    engine = make_engine(get_settings().database_url)
-    owner = f"rq:stubborn:{os.getpid()}"
-    with session_factory(engine)() as db:
-        assert job_holders.claim(db, request.job_id, owner)
-    while True:  # never looks for a cancel
-        time.sleep(0.05)
+def run(request: PlanRequest) -> str:
+    runtime = queue_worker._runtime
+    assert runtime is not None, "run by a natprog worker"
+    os.kill(runtime.searcher.child().pid, signal.SIGSTOP)
+    return queue_worker.run_search(request)

@@ -86,6 +86,18 @@ def wait_dead(pid: int, timeout: float = 5.0) -> None:
         time.sleep(0.05)
 
 
+def wait_idle(pid: int, timeout: float) -> None:
+    """Until the process uses (almost) no CPU for half a second: its search has stopped."""
+    proc = psutil.Process(pid)
+    deadline = time.monotonic() + timeout
+    while True:
+        before = sum(proc.cpu_times()[:2])
+        time.sleep(0.5)
+        if sum(proc.cpu_times()[:2]) - before < 0.05:
+            return
+        assert time.monotonic() < deadline, f"process {pid} is still searching"
+
+
 def lost_within(pg_url: str, job_id: str, since: float) -> None:
     row = wait_status(pg_url, job_id, FINAL_JOB, timeout=WITHIN + 5)
     took = time.monotonic() - since
@@ -132,8 +144,9 @@ def test_a_worker_killed_alone_takes_its_horse_and_is_an_error_within_5_s(
 def test_a_worker_machine_gone_silent_is_an_error_within_5_s_and_stays_one(
     api, exp, pg_url, pool
 ) -> None:
-    """Worker and horse stopped (a machine frozen or cut off): neither beats nor exits. When
-    they resume, the horse sees its job is no longer its own and stops; the error stays."""
+    """Worker and search process stopped (a machine frozen or cut off): neither beats nor
+    exits. When they resume, the worker sees its job is no longer its own and stops the
+    search; the error stays, and the same search process serves the next search."""
     p, job_id, horse = running_search(api, exp, pg_url)
     silent = [psutil.Process(horse).parent(), psutil.Process(horse)]
     for proc in silent:
@@ -146,13 +159,14 @@ def test_a_worker_machine_gone_silent_is_an_error_within_5_s_and_stays_one(
         for proc in silent:
             with contextlib.suppress(psutil.Error):
                 proc.resume()  # type: ignore[union-attr]
-    wait_dead(horse, timeout=15)  # it stopped searching (its database check)
+    wait_idle(horse, timeout=15)  # it stopped searching (the worker's database check)
     row = job_row(pg_url, job_id)
     assert row.status == "error" and row.error == job_holders.LOST, (row.status, row.error)
     pool.wait_for(1)  # the worker lives on and takes jobs again
     again = p.post("/api/session/jobs", {"goal": "wood_plank", "hint": "planks from wood"})
     assert again.status_code == 202, again.text
     assert p.wait_job(again.json()["id"], timeout=30)["status"] == "solved"
+    assert psutil.Process(horse).is_running()  # not replaced: it only stopped searching
 
 
 def test_a_live_worker_on_a_loaded_machine_is_not_taken_for_dead(
