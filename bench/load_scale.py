@@ -47,18 +47,27 @@ from loadtest.report import RESULTS_DIR, is_load_endpoint, section
 from loadtest.scenario import Outcome, drive, server_log_problems
 from loadtest.scenario import outcome as scenario_outcome
 from loadtest.server import Server, fresh_database
-from loadtest.settings import NATPROG
+from loadtest.server_latency import RouteLatency, latencies, scrape
+from loadtest.settings import ADMIN_TOKEN, NATPROG, TARGET_P95
 
 QUEUE_URL = "redis://127.0.0.1:6379/4"  # the scale-out helper's Redis databases are 1-4
 
 
-def _role(cmdline: str) -> str:
-    """Here uvicorn's spawned processes are the API, and `natprog worker` the workers."""
-    if "natprog worker" in cmdline or "natprog.cli worker" in cmdline:
+def _is_worker(cmdline: str) -> bool:
+    return "natprog worker" in cmdline or "natprog.cli worker" in cmdline
+
+
+def _role(cmdline: str, proc: psutil.Process | None = None) -> str:
+    """Here uvicorn's spawned processes are the API, and `natprog worker` the workers; a
+    worker's search process (spawned too) counts with the workers."""
+    if _is_worker(cmdline):
         return "worker"
     if "resource_tracker" in cmdline:
         return "resource tracker"
     if "spawn_main" in cmdline:
+        with suppress(psutil.Error):
+            if proc is not None and any(_is_worker(" ".join(p.cmdline())) for p in proc.parents()):
+                return "worker: search process"
         return "api"
     return "other"
 
@@ -132,8 +141,10 @@ def run(args: argparse.Namespace) -> tuple[Outcome, dict[str, Any]]:
             try:
                 startup = server.start()
                 print(f"up on {server.base} in {startup:.1f} s", flush=True)
+                before = scrape(server.base, ADMIN_TOKEN)
                 with RssSampler(server) as sampler:
                     metrics, burst, info = asyncio.run(drive(server, args, sampler))
+                on_server = latencies(before, scrape(server.base, ADMIN_TOKEN))
             finally:
                 server.stop()
             problems = server_log_problems(server.log_path)
@@ -145,10 +156,36 @@ def run(args: argparse.Namespace) -> tuple[Outcome, dict[str, Any]]:
     wall = outcome.wall
     requests = sum(len(v) for e, v in metrics.latency.items() if is_load_endpoint(e))
     extra = {
+        "on_server": [r for r in on_server if is_load_endpoint(r.endpoint)],
         "requests": requests,
         "api_cpu_ms_per_request": 1000 * outcome.cpu["api_cores"] * wall / max(requests, 1),
     }
     return outcome, extra
+
+
+def server_table(rows: list[RouteLatency]) -> str:
+    """The server's own latency per participant route (its histogram, all API processes)."""
+    met = sum(r.under_100ms >= 0.95 for r in rows)
+    head = (
+        "**Latency per route on the server's clock** (Prometheus histogram at /metrics, all API "
+        "processes; from a request's arrival in the app to its answer; p50/p95 interpolated "
+        f"within buckets as PromQL does; {met} of {len(rows)} routes answer 95% within 100 ms)"
+    )
+    table = markdown_table(
+        ("route", "n", "p50", "p95", "answered within 100 ms", "p95 < 100 ms?"),
+        [
+            (
+                r.endpoint,
+                r.n,
+                f"{1000 * r.p50:.1f} ms",
+                f"{1000 * r.p95:.0f} ms",
+                f"{100 * r.under_100ms:.1f}%",
+                "yes" if r.under_100ms >= 0.95 and r.p95 < TARGET_P95 + 1e-9 else "**no**",
+            )
+            for r in rows
+        ],
+    )
+    return f"{head}\n\n{table}"
 
 
 def write(outcome: Outcome, extra: dict[str, Any], args: argparse.Namespace) -> Path:
@@ -181,6 +218,8 @@ def write(outcome: Outcome, extra: dict[str, Any], args: argparse.Namespace) -> 
             about,
             "",
             section(outcome, args, echo=False),
+            "",
+            server_table(extra["on_server"]),
         ]
     )
     RESULTS_DIR.mkdir(exist_ok=True)
@@ -211,6 +250,7 @@ def main() -> None:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     outcome, extra = run(args)
     print(section(outcome, args, echo=True))
+    print(server_table(extra["on_server"]))
     print(f"API CPU per request: {extra['api_cpu_ms_per_request']:.2f} ms")
     if not args.no_write:
         print(f"wrote {write(outcome, extra, args)}")

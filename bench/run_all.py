@@ -35,7 +35,11 @@ EXTERNAL: tuple[str, ...] = (
     "frontend",
     "session_view",
     "load_scale",
+    "load_scale_history",  # by hand: the fixes between runs of load_scale.py
     "scale_out",
+    "request_cpu",  # by hand from request_cpu.py's output (old and new trees alternated)
+    "heartbeat_lag",
+    "rq_throughput",
     "simulation_grid",
 )
 QUICK_FLAG = {name: ["--quick"] for name in BENCHMARKS if name != "memory"}

@@ -91,7 +91,7 @@ class RssSampler:
             used = [
                 self.cpu_at_mark.get(pid, m.cpu_last) - m.cpu_first
                 for pid, m in self.procs.items()
-                if m.role == role
+                if m.role.split(":")[0] == role  # "worker: search process" is a worker's
             ]
             out[f"{role}_cores"] = sum(used) / wall
         return out
@@ -143,7 +143,7 @@ class RssSampler:
                 elif proc.pid in postgres:
                     role = "postgres"
                 else:
-                    role = _role(cmd)
+                    role = _role(cmd, proc)
                 self.procs[proc.pid] = ProcessMemory(role, rss, rss, rss, cpu, cpu)
             else:
                 m.peak, m.last, m.cpu_last = max(m.peak, rss), rss, cpu
@@ -154,7 +154,7 @@ def _cpu() -> float:
     return t.user + t.system
 
 
-def _role(cmdline: str) -> str:
+def _role(cmdline: str, proc: psutil.Process | None = None) -> str:
     if "resource_tracker" in cmdline:
         return "resource tracker"
     if "spawn_main" in cmdline:

@@ -103,7 +103,11 @@ def memory_rows(o: Outcome) -> list[tuple[object, ...]]:
     wall = max(o.wall, 1e-9)
     order = {"api": 0, "worker": 1, "resource tracker": 2}
     backends = [m for m in o.memory.values() if m.role == "postgres"]
-    for pid, m in sorted(o.memory.items(), key=lambda kv: (order.get(kv[1].role, 3), kv[0])):
+
+    def rank(kv: tuple[int, Any]) -> tuple[int, int]:
+        return order.get(kv[1].role.split(":")[0], 3), kv[0]
+
+    for pid, m in sorted(o.memory.items(), key=rank):
         if m.role != "postgres":
             cpu = f"{(m.cpu_last - m.cpu_first) / wall:.2f}"
             rows.append((m.role, pid, mib(m.first), mib(m.peak), mib(m.last), cpu))
