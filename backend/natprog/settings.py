@@ -33,6 +33,12 @@ class Settings(BaseSettings):
     # worker must stay below it (docs/scaling.md; `natprog serve` checks it at start).
     db_pool_size: int = Field(default=5, ge=1, le=500, alias="NATPROG_DB_POOL_SIZE")
     db_max_overflow: int = Field(default=5, ge=0, le=500, alias="NATPROG_DB_MAX_OVERFLOW")
+    # How many of an API process's requests run their database work at once (each in a pool
+    # thread). The threads share one interpreter lock, so more than a few at once interleave
+    # in 5 ms slices and every request takes as long as the slowest; the rest wait their turn
+    # on the event loop, holding neither a thread nor a connection. 4, not the thread pool's
+    # 40: server-side p50 fell by a third under 200 participants (bench RESULTS §12).
+    db_threads: int = Field(default=4, ge=1, le=500, alias="NATPROG_DB_THREADS")
     # How long a request waits for a free connection before it is answered 503.
     db_pool_timeout: float = Field(default=30.0, gt=0, alias="NATPROG_DB_POOL_TIMEOUT")
     # Planner searches on RQ workers (`natprog worker`) over this Redis; unset: a local pool.

@@ -9,10 +9,11 @@ import threading
 from collections.abc import Callable, Mapping
 from typing import TypeVar
 
+import anyio.to_thread
+from anyio import CapacityLimiter
 from sqlalchemy import select
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session, sessionmaker
-from starlette.concurrency import run_in_threadpool
 
 from natprog.db import make_engine, session_factory
 from natprog.db.leader import Leadership
@@ -57,6 +58,8 @@ class Services:
         self.write_gate: asyncio.Lock | None = (
             asyncio.Lock() if self.engine.dialect.name == "sqlite" else None
         )
+        # Database work of requests, NATPROG_DB_THREADS at a time (settings.db_threads).
+        self.db_limiter = CapacityLimiter(settings.db_threads)
         self.admin_token = settings.resolved_admin_token()
         self.runner: JobRunner = runner or make_runner(settings.queue_url, settings.workers)
         # Periodic tasks that must run once across API processes run only in the leader.
@@ -111,13 +114,16 @@ class Services:
         thread. Everything `work` wrote is committed before this returns (acknowledged =
         durable)."""
         if self.write_gate is None:
-            return await run_in_threadpool(_transaction, self.sessions, work)
+            return await self._in_thread(self.sessions, work)
         async with self.write_gate:
-            return await run_in_threadpool(_transaction, self.sessions, work)
+            return await self._in_thread(self.sessions, work)
 
     async def read(self, work: Callable[[Session], T]) -> T:
         """As `write`, for requests that only read (on SQLite: a snapshot, no write lock)."""
-        return await run_in_threadpool(_transaction, self.read_sessions, work)
+        return await self._in_thread(self.read_sessions, work)
+
+    async def _in_thread(self, factory: sessionmaker[Session], work: Callable[[Session], T]) -> T:
+        return await anyio.to_thread.run_sync(_transaction, factory, work, limiter=self.db_limiter)
 
     # -- embeddings -----------------------------------------------------------------------
     def similarity(self, query: str, texts: list[str]) -> Mapping[str, float]:
