@@ -141,9 +141,6 @@ def run(args: argparse.Namespace) -> tuple[Outcome, dict[str, Any]]:
             try:
                 startup = server.start()
                 print(f"up on {server.base} in {startup:.1f} s", flush=True)
-                # The participants' browsers are not on the server's machine: once the servers
-                # run (at their own priority), this process yields the cores to them.
-                os.nice(args.client_nice)
                 before = scrape(server.base, ADMIN_TOKEN)
                 with RssSampler(server) as sampler:
                     metrics, burst, info = asyncio.run(drive(server, args, sampler))
@@ -241,12 +238,6 @@ def main() -> None:
     # A study of 200 places filling in 30 s (6.7 arrivals a second) — Prolific fills one in
     # minutes; a burst of arrivals at once is load_api.py's separate burst measurement.
     parser.add_argument("--arrival-spread", type=float, default=30.0)
-    parser.add_argument(
-        "--client-nice",
-        type=int,
-        default=10,
-        help="this load generator's niceness once the servers are up (they keep theirs)",
-    )
     parser.add_argument("--api-processes", type=int, default=2)
     parser.add_argument("--worker-processes", type=int, default=2)
     parser.add_argument("--no-write", action="store_true")

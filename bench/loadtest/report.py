@@ -237,9 +237,7 @@ def section(o: Outcome, args: argparse.Namespace, *, echo: bool) -> str:
         f"{c['machine_cores_busy']:.2f} cores busy, of which the API process "
         f"{c['api_cores']:.2f}, the workers {c['worker_cores']:.2f}"
         + (f", Postgres backends {c['postgres_cores']:.2f}" if o.kind == "postgres" else "")
-        + f", this client {c['client_cores']:.2f}"
-        + (f" at nice {args.client_nice}" if getattr(args, "client_nice", 0) else "")
-        + " (the rest: other users of the machine); "
+        + f", this client {c['client_cores']:.2f} (the rest: other users of the machine); "
         f"load average {c['load_start'][0]} at the start, {c['load_end'][0]} at the end. "
         f"Client event-loop lag: p50 {ms(lag['p50'])}, p95 {ms(lag['p95'])}, max "
         f"{ms(lag['max'])}.",
