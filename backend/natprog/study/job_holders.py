@@ -31,19 +31,20 @@ from natprog.study.states import ACTIVE_JOB, JobStatus
 # queued searches at load 18 on 2 cores: the API's beat shares its process with requests).
 HEARTBEAT = 0.5
 STALE = 5.0
-# An RQ worker's jobs are kept alive by the worker's own main process, not by the work horse:
-# it is idle while its horse searches, runs at nice 0 (only the horse is niced) and shares no
-# GIL with the search, so its beat (every WORKER_BEAT s) does not lag with the search's CPU
-# priority. Measured with 4-12 CPU burners at nice 0 on 2 cores, load up to 16
-# (bench/RESULTS.md §14): its heartbeat's age stayed under 1.35 s, where a nice-10 horse's
-# reached 4 s. A worker killed outright (its horse dies with it: PR_SET_PDEATHSIG), or a
-# machine gone silent, then ends as an error within STALE_WORKER + HEARTBEAT (+ the sweep's
-# own run) of its last beat: 3.0-3.4 s after the kill measured, under the 5 s issue 11 asks.
-# A horse that dies alone is reported at once by its worker, which sees it exit.
+# An RQ worker's jobs are kept alive by a thread of the worker process, not by its search
+# process: the worker is idle while its search process searches, runs at nice 0 (only the
+# search process is niced) and shares no GIL with the search, so its beat (every WORKER_BEAT
+# s) does not lag with the search's CPU priority. Measured with 4-12 CPU burners at nice 0 on
+# 2 cores, load up to 16 (bench/RESULTS.md §14): its heartbeat's age stayed under 1.35 s,
+# where a nice-10 searcher's reached 4 s. A worker killed outright (its search process dies
+# with it: PR_SET_PDEATHSIG), or a machine gone silent, then ends as an error within
+# STALE_WORKER + HEARTBEAT (+ the sweep's own run) of its last beat: 3.0-3.4 s after the kill
+# measured, under the 5 s issue 11 asks. A search process that dies alone is reported at once
+# by its worker, which sees its pipe close.
 WORKER_BEAT = 0.5
 STALE_WORKER = 3.0
-# How often a searching horse looks in the database for a cancel Redis could not deliver, or
-# for its job having been ended without it (then it stops searching).
+# How often a searching worker looks in the database for a cancel Redis could not deliver, or
+# for its job having been ended without it (then it stops the search).
 HORSE_CHECK = 1.0
 QUEUED = "rq:queued"  # jobs waiting in the Redis queue: kept alive by the API processes
 
@@ -111,9 +112,9 @@ def claim(db: Session, job_id: str, owner: str) -> bool:
 
 
 def keep_alive(db: Session, job_id: str) -> bool:
-    """An RQ worker's heartbeat on the job its horse runs (from the worker's main process,
-    which knows the job but not the owner name its horse claimed it under). False once the
-    job is finished: a job failed as lost is never brought back."""
+    """An RQ worker's heartbeat on the job it runs (from its heartbeat thread, which knows the
+    job but not the owner name the job was claimed under). False once the job is finished: a
+    job failed as lost is never brought back."""
     n = _rowcount(
         db.execute(
             update(PlannerJob)
@@ -126,9 +127,9 @@ def keep_alive(db: Session, job_id: str) -> bool:
 
 
 def check(db: Session, job_id: str, owner: str) -> bool | None:
-    """A searching horse's look at its job: True if a cancel was asked for (the fallback when
-    Redis cannot deliver it), None if the job is no longer this horse's (failed as lost,
-    say). Reads only: the heartbeat is the worker's (`keep_alive`)."""
+    """A searching worker's look at its job: True if a cancel was asked for (the fallback when
+    Redis cannot deliver it), None if the job is no longer this worker's (failed as lost,
+    say). Reads only: the heartbeat is `keep_alive`'s."""
     row = db.execute(
         select(PlannerJob.owner, PlannerJob.status, PlannerJob.cancel_requested).where(
             PlannerJob.id == job_id
