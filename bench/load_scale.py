@@ -50,7 +50,7 @@ from loadtest.server import Server, fresh_database
 from loadtest.server_latency import RouteLatency, latencies, scrape
 from loadtest.settings import ADMIN_TOKEN, NATPROG, TARGET_P95
 
-QUEUE_URL = "redis://127.0.0.1:6379/4"  # the scale-out helper's Redis databases are 1-4
+QUEUE_URL = "redis://127.0.0.1:6379/4"  # the benchmarks' (tests own 1-3 and 5)
 
 
 def _is_worker(cmdline: str) -> bool:

@@ -31,6 +31,7 @@ from tests.dbs import fresh_database  # noqa: E402
 from tests.jobs.conftest import long  # noqa: E402
 from tests.jobs.rq_fixtures import (  # noqa: E402
     Workers,
+    flushed_redis,
     in_task,
     launch,
     queued_row,
@@ -38,16 +39,10 @@ from tests.jobs.rq_fixtures import (  # noqa: E402
     wait_status,
 )
 
-from common import machine_info, markdown_table  # noqa: E402
+from common import machine_info, markdown_table, percentile  # noqa: E402
 from natprog.db import make_engine, session_factory  # noqa: E402
 from natprog.db.models import Event, PlannerJob  # noqa: E402
 from natprog.study.states import FINAL_JOB  # noqa: E402
-from rq_throughput import bench_queue  # noqa: E402
-
-
-def pct(values: list[float], q: float) -> float:
-    values = sorted(values)
-    return values[min(len(values) - 1, round(q * (len(values) - 1)))]
 
 
 def main() -> None:
@@ -59,7 +54,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         db = fresh_database("postgres", Path(tmp))
         url = next(db)
-        queue = bench_queue(6)
+        queue = flushed_redis(6)
         queue_url = next(queue)
         workers = Workers(url, queue_url, processes=2)
         client, server, statuses = [], [], []
@@ -103,7 +98,7 @@ def main() -> None:
             len(v),
             *(
                 f"{1000 * f:.1f} ms"
-                for f in (statistics.median(v), pct(v, 0.95), pct(v, 0.99), max(v))
+                for f in (statistics.median(v), percentile(v, 95), percentile(v, 99), max(v))
             ),
         )
         for name, v in (

@@ -30,7 +30,6 @@ import statistics
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import psutil
@@ -38,21 +37,20 @@ import psutil
 BACKEND = Path(__file__).resolve().parents[1] / "backend"
 sys.path.insert(0, str(BACKEND))
 
-from redis import Redis  # noqa: E402
 from sqlalchemy import select, update  # noqa: E402
 from tests.dbs import fresh_database  # noqa: E402
 from tests.jobs.conftest import quick  # noqa: E402
 from tests.jobs.job_rows import insert_job  # noqa: E402
 from tests.jobs.rq_fixtures import (  # noqa: E402
-    REDIS_HOST,
     Workers,
     easy_search,
+    flushed_redis,
     in_task,
     launch,
     rq_app,
 )
 
-from common import machine_info, markdown_table  # noqa: E402
+from common import machine_info, markdown_table, percentile  # noqa: E402
 from natprog.db import make_engine, session_factory  # noqa: E402
 from natprog.db.models import PlannerJob, utcnow  # noqa: E402
 from natprog.study.states import FINAL_JOB  # noqa: E402
@@ -76,21 +74,6 @@ def tree_cpu(pid: int) -> dict[int, float]:
 
     walk(psutil.Process(pid), 0)
     return out
-
-
-def bench_queue(number: int = 12) -> Iterator[str]:
-    """A Redis database of the benchmarks' own (the tests own 1-3 and 5), flushed before and
-    after."""
-    url = f"{REDIS_HOST}/{number}"
-    with Redis.from_url(url) as r:
-        r.flushdb()
-        yield url
-        r.flushdb()
-
-
-def pct(values: list[float], q: float) -> float:
-    values = sorted(values)
-    return values[min(len(values) - 1, round(q * (len(values) - 1)))]
 
 
 def one_run(api, url: str, queue_url: str, asks: list, n: int, processes: int, backend: Path):
@@ -166,7 +149,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         db = fresh_database("postgres", Path(tmp))
         url = next(db)
-        queue = bench_queue()
+        queue = flushed_redis(12)
         queue_url = next(queue)
         try:
             with rq_app(url, queue_url) as api:
@@ -208,7 +191,7 @@ def main() -> None:
                 " / ".join(f"{x:.1f}" for x in rate),
                 " / ".join(f"{x:.1f} ms" for x in cpu),
                 " / ".join(f"{x:.1f} ms" for x in child),
-                f"{statistics.median(turn):.2f} s / {pct(turn, 0.99):.2f} s",
+                f"{statistics.median(turn):.2f} s / {percentile(turn, 99):.2f} s",
                 ", ".join(f"{k} {v}" for k, v in runs[0]["statuses"].items()),
             )
         )

@@ -78,7 +78,7 @@ def test_json_logs_are_one_object_per_line(capsys) -> None:
 def test_the_workers_log_json_lines_too(tmp_path) -> None:
     """`natprog worker` with NATPROG_LOG_FORMAT=json: RQ's own lines are JSON objects."""
     backend = Path(__file__).resolve().parents[2]
-    queue = "redis://127.0.0.1:6379/4"  # the scale-out tests' Redis databases are 1-4
+    queue = "redis://127.0.0.1:6379/3"  # a tests' database (see rq_fixtures.redis_db)
     Redis.from_url(queue).flushdb()
     log = tmp_path / "worker.log"
     with log.open("wb") as out:

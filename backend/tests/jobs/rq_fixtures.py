@@ -41,12 +41,17 @@ REDIS_HOST = "redis://127.0.0.1:6379"
 
 def redis_db(number: int) -> Iterator[str]:
     assert number in (1, 2, 3, 5), "the tests own Redis databases 1-3 and 5 (bench: 4, 6, 12)"
+    yield from flushed_redis(number)
+
+
+def flushed_redis(number: int) -> Iterator[str]:
+    """Redis database `number`'s URL, flushed before and after (the benchmarks call this with
+    their own numbers; tests go through `redis_db`, which checks theirs)."""
     url = f"{REDIS_HOST}/{number}"
-    r = Redis.from_url(url)
-    r.flushdb()
-    yield url
-    r.flushdb()
-    r.close()
+    with Redis.from_url(url) as r:
+        r.flushdb()
+        yield url
+        r.flushdb()
 
 
 class Workers:
