@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import secrets
-import threading
-from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from natprog.craftlite import LEAF_ITEMS
+from natprog.study.lru import Lru
 from natprog.study.states import Condition
 
 CONDITIONS: tuple[Condition, ...] = tuple(Condition)
@@ -266,8 +265,7 @@ class ExperimentConfig(BaseModel):
 # config edited through any API process is seen by all at their next request. Shared
 # between threads: callers must not change the models they get.
 CACHE_SIZE = 256
-_parsed: OrderedDict[tuple[str, int], ExperimentConfig] = OrderedDict()
-_parsed_lock = threading.Lock()
+_parsed: Lru[tuple[str, int], ExperimentConfig] = Lru(CACHE_SIZE)
 
 
 def parsed(
@@ -276,21 +274,15 @@ def parsed(
     """The config of `experiment_id` at revision `rev`; when this process has not parsed that
     revision yet, `load()` reads the row's (config_rev, config) and the config is kept under
     the revision it was read with (newer than `rev` if an edit committed in between)."""
-    with _parsed_lock:
-        config = _parsed.get((experiment_id, rev))
-        if config is not None:
-            _parsed.move_to_end((experiment_id, rev))
-            return config
+    config = _parsed.get((experiment_id, rev))
+    if config is not None:
+        return config
     loaded_rev, data = load()
     config = ExperimentConfig.model_validate(data)
-    with _parsed_lock:
-        _parsed[(experiment_id, loaded_rev)] = config
-        while len(_parsed) > CACHE_SIZE:
-            _parsed.popitem(last=False)
+    _parsed.put((experiment_id, loaded_rev), config)
     return config
 
 
 def forget_parsed() -> None:
     """Drop every parsed config (tests)."""
-    with _parsed_lock:
-        _parsed.clear()
+    _parsed.clear()

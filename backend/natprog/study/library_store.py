@@ -14,8 +14,6 @@ withdrawn: each changes the list, so the next request parses the new library.
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -23,6 +21,7 @@ from sqlalchemy import ColumnElement, bindparam, or_, select, update
 from sqlalchemy.orm import Session
 
 from natprog.db.models import LibraryEntry, StudySession, utcnow
+from natprog.study.lru import Lru
 from natprog.study.states import Condition, LibraryStatus
 from natprog.systems import DPLibrary, Library, library_from_json, unique_size
 
@@ -64,8 +63,7 @@ class Shared:
 
 
 CACHE_SIZE = 128
-_shared: OrderedDict[tuple[Any, ...], Shared] = OrderedDict()
-_shared_lock = threading.Lock()
+_shared: Lru[tuple[Any, ...], Shared] = Lru(CACHE_SIZE)
 
 
 def _key(session: StudySession, ids: list[int]) -> tuple[Any, ...]:
@@ -105,11 +103,9 @@ def shared(db: Session, session: StudySession) -> tuple[Shared, list[Placed]]:
         Placed(*r) for r in db.execute(_PLACED, {"chain": session.chain_id, "session": session.id})
     ]
     key = _key(session, [r.id for r in rows])
-    with _shared_lock:
-        hit = _shared.get(key)
-        if hit is not None:
-            _shared.move_to_end(key)
-            return hit, rows
+    hit = _shared.get(key)
+    if hit is not None:
+        return hit, rows
     full = rows_for(db, session)  # the rows may have changed since: key what was parsed
     library = _parse(session, [r.entry for r in full])
     entries = []
@@ -118,17 +114,13 @@ def shared(db: Session, session: StudySession) -> tuple[Shared, list[Placed]]:
         item.pop("meta", None)
         entries.append(item)
     value = Shared(library, tuple(entries), unique_size(library))
-    with _shared_lock:
-        _shared[_key(session, [r.id for r in full])] = value
-        while len(_shared) > CACHE_SIZE:
-            _shared.popitem(last=False)
+    _shared.put(_key(session, [r.id for r in full]), value)
     return value, [Placed(r.id, r.generation, r.session_id) for r in full]
 
 
 def forget_shared() -> None:
     """Drop every parsed library (tests)."""
-    with _shared_lock:
-        _shared.clear()
+    _shared.clear()
 
 
 def entry_json(library: Library, index: int) -> dict[str, Any]:

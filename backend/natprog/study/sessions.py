@@ -7,8 +7,6 @@ state, the timer (an absolute end time) and the library additions are all in the
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from datetime import timedelta
 from typing import Any
 
@@ -21,6 +19,7 @@ from natprog.db.models import Experiment, PlannerJob, Slot, StudySession, utcnow
 from natprog.study import deadlines, events, library_store, limits
 from natprog.study.config import ExperimentConfig, parsed
 from natprog.study.errors import Conflict, Invalid, Unauthorized
+from natprog.study.lru import Lru
 from natprog.study.money import current_currency, money
 from natprog.study.prolific import completion_url
 from natprog.study.states import ACTIVE_JOB, LibraryStatus, Phase, SessionStatus, SlotStatus
@@ -129,32 +128,21 @@ def by_token(db: Session, token: str | None) -> StudySession:
 # first time a process sees a token; the write itself still reads the session by its token
 # under the row lock, so a token not in the database can never write.
 TOKEN_CACHE_SIZE = 20_000
-_known_tokens: OrderedDict[str, None] = OrderedDict()
-_tokens_lock = threading.Lock()
+_known_tokens: Lru[str, bool] = Lru(TOKEN_CACHE_SIZE)
 
 
 def token_known(token: str | None) -> bool:
     """Whether this process has seen `token` in the database already (no query)."""
-    if not token:
-        return False
-    with _tokens_lock:
-        if token in _known_tokens:
-            _known_tokens.move_to_end(token)
-            return True
-    return False
+    return token is not None and _known_tokens.get(token) is not None
 
 
 def _remember_token(token: str) -> None:
-    with _tokens_lock:
-        _known_tokens[token] = None
-        while len(_known_tokens) > TOKEN_CACHE_SIZE:
-            _known_tokens.popitem(last=False)
+    _known_tokens.put(token, True)
 
 
 def forget_tokens() -> None:
     """Drop every remembered token (tests)."""
-    with _tokens_lock:
-        _known_tokens.clear()
+    _known_tokens.clear()
 
 
 def check_token(db: Session, token: str | None) -> None:
