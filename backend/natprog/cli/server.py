@@ -110,6 +110,10 @@ def _token_line(settings: Settings) -> str:
 # usual default instead, longer than a participant's page leaves one idle between polls.
 KEEP_ALIVE_SECONDS = 75
 
+# Named, not left to uvicorn's "auto": a missing package then fails at start instead of
+# falling back, silently, to the asyncio loop and h11 (each slower per request).
+SPEED: dict[str, str] = {"loop": "uvloop", "http": "httptools"}
+
 
 @app.command("serve")
 def serve_command(
@@ -166,6 +170,7 @@ def serve_command(
             port=port,
             log_level="info",
             timeout_keep_alive=KEEP_ALIVE_SECONDS,
+            **SPEED,
             **logs,
         )
         return
@@ -175,6 +180,7 @@ def serve_command(
         port=port,
         log_level="info",
         timeout_keep_alive=KEEP_ALIVE_SECONDS,
+        **SPEED,
         **logs,
     )
 
