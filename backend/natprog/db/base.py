@@ -7,9 +7,10 @@ assignment) take the lock up front with BEGIN IMMEDIATE.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
-from sqlalchemy import MetaData, create_engine, event
+from sqlalchemy import MetaData, create_engine, event, exc
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import DeclarativeBase, sessionmaker
 
@@ -70,13 +71,49 @@ def make_engine(
             conn.exec_driver_sql("BEGIN" if read_only else "BEGIN IMMEDIATE")
 
         return engine
-    return create_engine(
+    engine = create_engine(
         url,
         pool_size=pool_size,
         max_overflow=max_overflow,
         pool_timeout=pool_timeout,
-        pool_pre_ping=True,
+        # Last in, first out: under load the same few connections serve every request (and
+        # skip the ping below); the rest stay idle and are pinged when next used.
+        pool_use_lifo=True,
     )
+    _ping_when_idle(engine)
+    return engine
+
+
+# A pooled connection unused for longer than this is pinged before it is handed out.
+PING_AFTER_IDLE_SECONDS = 1.0
+
+
+def _ping_when_idle(engine: Engine) -> None:
+    """SQLAlchemy's `pool_pre_ping`, only for connections that have been idle a while.
+
+    Why: pre-ping costs a round trip to Postgres on every checkout — one per transaction,
+    one to three per request — and under load each round trip waits for a core. A
+    connection broken by a Postgres restart or an idle timeout has sat unused in the pool;
+    one in use a moment ago is almost surely alive, and if not, the request's statement
+    fails as a 503 (api/errors.py: nothing was saved, try again) and SQLAlchemy then
+    invalidates every connection of the pool, so the next checkout of each is fresh."""
+
+    @event.listens_for(engine, "checkin")
+    def _checked_in(_dbapi_conn, record) -> None:  # type: ignore[no-untyped-def]
+        record.info["idle_since"] = time.monotonic()
+
+    @event.listens_for(engine, "checkout")
+    def _checked_out(dbapi_conn, record, _proxy) -> None:  # type: ignore[no-untyped-def]
+        since = record.info.pop("idle_since", None)
+        if since is None or time.monotonic() - since < PING_AFTER_IDLE_SECONDS:
+            return  # just connected, or in use a moment ago
+        try:
+            engine.dialect.do_ping(dbapi_conn)
+        except engine.dialect.loaded_dbapi.Error as err:
+            if engine.dialect.is_disconnect(err, dbapi_conn, None):
+                # The pool discards this connection and checks out another (a new one).
+                raise exc.DisconnectionError(str(err)) from err
+            raise
 
 
 def session_factory(engine: Engine) -> sessionmaker:
