@@ -67,8 +67,36 @@ class Caller:
         self.services = services
         self.token = token
 
-    async def write(self, work: Callable[[Session, StudySession], T]) -> T:
-        return await self.services.write(lambda db: work(db, sessions.lock(db, self.token)))
+    async def write(
+        self, work: Callable[[Session, StudySession], T], *, scalars_only: bool = False
+    ) -> T:
+        """`work` on the session locked; `scalars_only` for writes that never use its JSON
+        columns (`sessions.lock`)."""
+        return await self.services.write(
+            lambda db: work(db, sessions.lock(db, self.token, scalars_only=scalars_only))
+        )
+
+    async def write_then_view(
+        self, work: Callable[[Session, StudySession], T]
+    ) -> tuple[T, dict[str, Any]]:
+        """`write`, then the session's view, for the write routes that answer with it.
+
+        On Postgres both run in one thread-pool call and database session, the view read
+        just after the write's commit: one hop to a thread and back fewer on the routes that
+        cost the most (a DP run, a phase refresh). On SQLite the view is read by `view`
+        after the write: inside the write's call it would begin another write transaction
+        and hold the write queue while the view is built."""
+        if self.services.write_gate is not None:
+            result = await self.write(work)
+            return result, await self.view()
+
+        def both(db: Session) -> tuple[T, dict[str, Any]]:
+            session = sessions.lock(db, self.token)
+            result = work(db, session)
+            db.commit()  # what `work` wrote is durable before the view is read
+            return result, sessions.view(db, session)
+
+        return await self.services.write(both)
 
     async def read(self, work: Callable[[Session, StudySession], T]) -> T:
         return await self.services.read(lambda db: work(db, sessions.by_token(db, self.token)))

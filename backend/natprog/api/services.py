@@ -11,7 +11,7 @@ from typing import TypeVar
 
 import anyio.to_thread
 from anyio import CapacityLimiter
-from sqlalchemy import select
+from sqlalchemy import bindparam, or_, select
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -25,7 +25,14 @@ from natprog.study import job_holders, search_jobs, sessions
 
 log = logging.getLogger("natprog.api")
 T = TypeVar("T")
-WATCH_SECONDS = 0.05  # how often cancel requests made through any API process are noticed
+# How often the jobs this process runs or queued are checked for a stop asked elsewhere: a
+# phase change, the experimenter, the lease sweeper, time running out, and, with local
+# pools, a participant's cancel that reached another API process (WATCH_SECONDS). With the
+# RQ queue the cancel route of any API process tells the job's worker at once over Redis,
+# so what is left is never urgent (WATCH_SECONDS_QUEUE): twenty looks a second cost 5% of
+# an API process's CPU under load (a py-spy profile), two cost a tenth of that.
+WATCH_SECONDS = 0.05
+WATCH_SECONDS_QUEUE = 0.5
 
 
 def _transaction(factory: sessionmaker, work: Callable[[Session], T]) -> T:
@@ -62,6 +69,7 @@ class Services:
         self.db_limiter = CapacityLimiter(settings.db_threads)
         self.admin_token = settings.resolved_admin_token()
         self.runner: JobRunner = runner or make_runner(settings.queue_url, settings.workers)
+        self.watch_seconds = WATCH_SECONDS_QUEUE if settings.queue_url else WATCH_SECONDS
         # Periodic tasks that must run once across API processes run only in the leader.
         self.leader = Leadership(self.engine)
         self.prolific = Poller(settings, self.sessions, self.leader.held)
@@ -174,21 +182,35 @@ class Services:
 
     def _watch_loop(self) -> None:
         """Relay cancel requests made through any API process, and time running out, to the
-        runner."""
-        while not self._stop.wait(WATCH_SECONDS):
+        runner, once per job.
+
+        Only the ids of the jobs to stop are read (twenty times a second while this process
+        has jobs: hydrating every active job's row each time was 9% of an API process's CPU
+        under issue 11's load, with 25 searches queued)."""
+        relayed: set[str] = set()
+        while not self._stop.wait(self.watch_seconds):
             active = self.runner.active()
+            relayed.intersection_update(active)
             if not active:
                 continue
             try:
                 with self.read_sessions() as db:
-                    rows = db.execute(
-                        select(PlannerJob, StudySession.task_ends_at)
-                        .join(StudySession, StudySession.id == PlannerJob.session_id)
-                        .where(PlannerJob.id.in_(active))
+                    ids = db.scalars(
+                        _TO_STOP, {"ids": [a for a in active if a not in relayed], "now": utcnow()}
                     ).all()
-                    now = utcnow()
-                    for job, ends in rows:
-                        if job.cancel_requested or (ends is not None and ends < now):
-                            self.runner.cancel(job.id)
+                for job_id in ids:
+                    if self.runner.cancel(job_id):  # else tried again at the next look
+                        relayed.add(job_id)
             except Exception:
                 log.exception("job watch failed")
+
+
+# The active jobs (of those given) whose participant asked to stop or whose time ran out.
+_TO_STOP = (
+    select(PlannerJob.id)
+    .join(StudySession, StudySession.id == PlannerJob.session_id)
+    .where(
+        PlannerJob.id.in_(bindparam("ids", expanding=True)),
+        or_(PlannerJob.cancel_requested, StudySession.task_ends_at < bindparam("now")),
+    )
+)

@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 from datetime import timedelta
 from typing import Any
 
-from sqlalchemy import ColumnElement, case, func, or_, select
+from sqlalchemy import ColumnElement, bindparam, case, func, or_, select, update
 from sqlalchemy.orm import Session, aliased, object_session, sessionmaker
 
 from natprog.craftlite import ExecutionError, State, parse_action, require_craftable, run
@@ -61,7 +61,9 @@ def submit(
         raise Conflict("a search is already running: wait for it or cancel it first", "job_running")
     config = config_for(db, session)
     ctx = context_for(session, config)
-    library, _ = library_store.library_for(db, session)
+    # The parsed library this process shares between requests (read only here: the search
+    # gets its JSON), not a fresh parse of every row as `library_for` would make.
+    library = library_store.shared(db, session)[0].library
     assert isinstance(library, DSLibrary | NPLibrary)
     scores = None
     needs_similarity = get_proposer(config.proposer).needs_similarity
@@ -182,21 +184,35 @@ def _ahead_of(job_created_at: Any, job_id: Any) -> ColumnElement[int]:
     )
 
 
+# Built once: building these selects (an alias, a correlated count) cost more than running
+# them, on the most frequent request under load (the job poll, 7% of an API process's CPU in
+# a py-spy profile of issue 11's load). Each call only binds its values.
+_POSITION = select(
+    _ahead_of(
+        bindparam("created_at", type_=PlannerJob.created_at.type),
+        bindparam("id", type_=PlannerJob.id.type),
+    )
+)
+_READ = select(
+    PlannerJob,
+    case(
+        (PlannerJob.status == JobStatus.QUEUED, _ahead_of(PlannerJob.created_at, PlannerJob.id)),
+        else_=None,
+    ),
+).where(PlannerJob.id == bindparam("job_id"))
+
+
 def queue_position(db: Session, job: PlannerJob) -> int | None:
     """How many queued jobs were submitted before `job`; None unless it is queued."""
     if job.status != JobStatus.QUEUED:
         return None
-    return db.scalar(select(_ahead_of(job.created_at, job.id)))
+    return db.scalar(_POSITION, {"created_at": job.created_at, "id": job.id})
 
 
 def _read(db: Session, session: StudySession, job_id: str) -> tuple[PlannerJob, int | None]:
     """The job and its place in the queue in one statement (the job poll is the most
     frequent request): the count runs only while the job is queued."""
-    position = case(
-        (PlannerJob.status == JobStatus.QUEUED, _ahead_of(PlannerJob.created_at, PlannerJob.id)),
-        else_=None,
-    )
-    row = db.execute(select(PlannerJob, position).where(PlannerJob.id == job_id)).one_or_none()
+    row = db.execute(_READ, {"job_id": job_id}).one_or_none()
     if row is None or row[0].session_id != session.id:
         raise NotFound(f"no job {job_id!r} in this session")
     return row[0], row[1]
@@ -269,7 +285,10 @@ def mark_running(db: Session, job_id: str) -> None:
 def apply_outcome(db: Session, outcome: JobOutcome) -> None:
     """Record a finished job; when solved, execute its plan and stage what was learnt."""
     job = db.get(PlannerJob, outcome.job_id)
-    if job is None or job.status in FINAL:
+    if job is None:
+        return
+    if job.status in FINAL:
+        _note_hard_stop(db, job, outcome)
         return
     # The session first (as every writer locks it), then the job read again under it: the
     # plan is applied to the state as the participant's last write left it.
@@ -295,6 +314,19 @@ def apply_outcome(db: Session, outcome: JobOutcome) -> None:
     db.commit()
 
 
+def _note_hard_stop(db: Session, job: PlannerJob, outcome: JobOutcome) -> None:
+    """A job its worker recorded as cancelled when the cancel arrived (queue_worker
+    `Runtime.cancel`) whose search then ignored its flag and was stopped hard: the
+    runner's report of the hard stop is kept as the job's error, as when it ends the job."""
+    if outcome.error and job.error is None and job.status == outcome.status == JobStatus.CANCELLED:
+        db.execute(
+            update(PlannerJob)
+            .where(PlannerJob.id == job.id, PlannerJob.error.is_(None))
+            .values(error=outcome.error)
+        )
+        db.commit()
+
+
 def _apply_plan(
     db: Session, session: StudySession, job: PlannerJob, result: dict[str, Any]
 ) -> dict[str, Any]:
@@ -317,7 +349,9 @@ def _apply_plan(
         return {"applied": False, "reason": job.error}
     session.state = after.to_json()
     built = record_built(session, ctx, before, after)
-    library, _ = library_store.library_for(db, session)
+    # The parsed library this process shares between requests (read only here: the search
+    # gets its JSON), not a fresh parse of every row as `library_for` would make.
+    library = library_store.shared(db, session)[0].library
     assert isinstance(library, DSLibrary | NPLibrary)
     tree = PlanNode.from_json(result["tree"])
     added = library.learn(tree, {"generation": session.generation, "session": session.id})

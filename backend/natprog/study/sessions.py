@@ -11,7 +11,7 @@ from datetime import timedelta
 from typing import Any
 
 from sqlalchemy import Select, and_, bindparam, select
-from sqlalchemy.orm import Session, load_only, object_session
+from sqlalchemy.orm import Session, defer, load_only, object_session
 from sqlalchemy.orm.util import identity_key
 
 from natprog.craftlite import Context, State, context
@@ -72,6 +72,15 @@ _BY_TOKEN = _with_rev().where(StudySession.token == bindparam("token"))
 _LOCKED = _with_rev().with_for_update(of=StudySession, key_share=True)
 _LOCK_BY_TOKEN = _LOCKED.where(StudySession.token == bindparam("token"))
 _LOCK_BY_ID = _LOCKED.where(StudySession.id == bindparam("id"))
+# For writes that neither read nor return the session's JSON (a heartbeat, a UI event, a
+# workspace save): its state, goals built, workspace and answers are not read under the lock
+# (a column left out still loads if used, by a query of its own).
+_LOCK_SCALARS_BY_TOKEN = _LOCK_BY_TOKEN.options(
+    defer(StudySession.state),
+    defer(StudySession.built),
+    defer(StudySession.workspace),
+    defer(StudySession.questionnaire),
+)
 _TOKEN_ID = select(StudySession.id).where(StudySession.token == bindparam("token"))
 _VIEW_BY_TOKEN = (
     _with_rev(PlannerJob.id, PlannerJob.status, PlannerJob.goal)
@@ -158,7 +167,7 @@ def check_token(db: Session, token: str | None) -> None:
     _remember_token(token)
 
 
-def lock(db: Session, token: str | None) -> StudySession:
+def lock(db: Session, token: str | None, *, scalars_only: bool = False) -> StudySession:
     """The caller's session, read afresh under a row lock in `db`'s write transaction.
 
     Every write to a session starts here, so two writes to one session (two tabs, a double
@@ -172,10 +181,13 @@ def lock(db: Session, token: str | None) -> StudySession:
     which FOR UPDATE would block (and, with a job row locked the other way round, deadlock).
     OF sessions: the experiment's row, joined for its config revision, is not locked (every
     session of the experiment would queue on it).
+
+    `scalars_only`: the session's JSON columns are not read (`_LOCK_SCALARS_BY_TOKEN`).
     """
     if not token:
         raise Unauthorized("missing participant token")
-    session = _locked(db, _LOCK_BY_TOKEN, {"token": token})
+    statement = _LOCK_SCALARS_BY_TOKEN if scalars_only else _LOCK_BY_TOKEN
+    session = _locked(db, statement, {"token": token})
     if session is None:
         raise Unauthorized("unknown participant token")
     return session
@@ -282,12 +294,13 @@ def touch(session: StudySession) -> None:
     session.last_seen_at = utcnow()
 
 
+_ACTIVE_JOB = select(PlannerJob).where(
+    PlannerJob.session_id == bindparam("session_id"), PlannerJob.status.in_(ACTIVE_JOB)
+)
+
+
 def active_job(db: Session, session: StudySession) -> PlannerJob | None:
-    return db.scalars(
-        select(PlannerJob).where(
-            PlannerJob.session_id == session.id, PlannerJob.status.in_(ACTIVE_JOB)
-        )
-    ).first()
+    return db.scalars(_ACTIVE_JOB, {"session_id": session.id}).first()
 
 
 def library_view(

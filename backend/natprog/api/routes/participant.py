@@ -3,7 +3,7 @@
 Every route that changes something returns only after its change and its event are
 committed (see `natprog.study.sessions`). Writes go through `caller.write` (api/deps.py): the
 session re-read under its row lock, the whole transaction in one thread-pool call; the view
-a write route answers with is read afterwards, outside SQLite's write queue.
+a write route answers with is read after the commit (`caller.write_then_view`).
 """
 
 from __future__ import annotations
@@ -113,8 +113,10 @@ async def get_session(caller: ReaderDep) -> dict[str, Any]:
     dependencies=PARTICIPANT_AUTH,
 )
 async def set_phase(body: PhaseBody, caller: CallerDep) -> dict[str, Any]:
-    await caller.write(lambda db, session: sessions.advance(db, session, body.phase, body.agree))
-    return await caller.view()
+    _, view = await caller.write_then_view(
+        lambda db, session: sessions.advance(db, session, body.phase, body.agree)
+    )
+    return view
 
 
 @router.post(
@@ -134,8 +136,10 @@ async def finish(body: FinishBody, caller: CallerDep) -> dict[str, Any]:
     dependencies=PARTICIPANT_AUTH,
 )
 async def dp_run(body: ProgramBody, caller: CallerDep) -> dict[str, Any]:
-    result = await caller.write(lambda db, session: sessions.dp_run(db, session, body.program))
-    return {**result, "session": await caller.view()}
+    result, view = await caller.write_then_view(
+        lambda db, session: sessions.dp_run(db, session, body.program)
+    )
+    return {**result, "session": view}
 
 
 @router.post(
@@ -145,10 +149,10 @@ async def dp_run(body: ProgramBody, caller: CallerDep) -> dict[str, Any]:
     dependencies=PARTICIPANT_AUTH,
 )
 async def dp_teach(body: TeachBody, caller: CallerDep) -> dict[str, Any]:
-    macro = await caller.write(
+    macro, view = await caller.write_then_view(
         lambda db, session: sessions.dp_teach(db, session, body.name, body.program)
     )
-    return {"macro": macro, "session": await caller.view()}
+    return {"macro": macro, "session": view}
 
 
 @router.post(
@@ -245,7 +249,8 @@ async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> d
         raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
     limits.take_event(caller.token or "", size)
     await caller.write(
-        lambda db, session: sessions.record_ui_event(db, session, body.kind, body.payload)
+        lambda db, session: sessions.record_ui_event(db, session, body.kind, body.payload),
+        scalars_only=True,
     )
     return {"ok": True}
 
@@ -260,7 +265,8 @@ async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> dict[str, An
     if len(json.dumps(body.workspace)) > MAX_WORKSPACE_BYTES:
         raise Invalid(f"the workspace is over {MAX_WORKSPACE_BYTES // 1000} kB")
     rev = await caller.write(
-        lambda db, session: sessions.save_workspace(db, session, body.workspace, body.base_rev)
+        lambda db, session: sessions.save_workspace(db, session, body.workspace, body.base_rev),
+        scalars_only=True,
     )
     return {"workspace_rev": rev}
 
@@ -272,7 +278,7 @@ async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> dict[str, An
     dependencies=PARTICIPANT_AUTH,
 )
 async def heartbeat(caller: CallerDep) -> dict[str, Any]:
-    return await caller.write(_heartbeat)
+    return await caller.write(_heartbeat, scalars_only=True)
 
 
 def _heartbeat(db: Session, session: StudySession) -> dict[str, Any]:

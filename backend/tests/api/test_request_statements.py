@@ -1,0 +1,111 @@
+"""What the participant endpoints ask of the database per request (SQLite and Postgres).
+
+Why: under issue 11's load (200 participants on 2 cores) every statement, thread-pool hop
+and round trip of a request waits for a core. These tests pin the savings down, each
+failing on the code before it:
+- a heartbeat, a UI event and a workspace save lock the session without reading its JSON
+  columns (state, goals built, workspace, answers), and the workspace saved is still the
+  one the next view shows;
+- on Postgres a DP run and a phase refresh answer with the view from the write's own
+  thread-pool call, not from a second one (on SQLite the view stays outside the write
+  queue: a second call).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from sqlalchemy import event
+
+from natprog.api.services import Services
+
+JSON_COLUMNS = ("state", "built", "workspace", "questionnaire")
+
+
+@contextmanager
+def statements(services: Services) -> Iterator[list[str]]:
+    """The SQL the write engine runs meanwhile."""
+    seen: list[str] = []
+
+    def note(_conn: Any, _cursor: Any, statement: str, *_: Any) -> None:
+        seen.append(statement)
+
+    event.listen(services.engine, "before_cursor_execute", note)
+    try:
+        yield seen
+    finally:
+        event.remove(services.engine, "before_cursor_execute", note)
+
+
+def _locks(seen: list[str]) -> list[str]:
+    """The statements that read the session to write it (its row lock on Postgres)."""
+    return [s for s in seen if s.lstrip().upper().startswith("SELECT") and "FROM sessions" in s]
+
+
+def _reads_json(statement: str) -> list[str]:
+    head = statement.split("FROM", 1)[0]
+    return [c for c in JSON_COLUMNS if re.search(rf"\bsessions\.{c}\b", head)]
+
+
+def test_light_writes_do_not_read_the_sessions_json(client, experiment, participant) -> None:
+    p = participant(experiment(conditions=["dp"]), "light")
+    p.start_task()
+    rev = p.state()["workspace_rev"]
+    services: Services = client.app.state.services
+    requests = {
+        "heartbeat": lambda: p.post("/api/session/heartbeat"),
+        "event": lambda: p.post(
+            "/api/session/events", {"kind": "open_recipe_book", "payload": {"x": 1}}
+        ),
+        "workspace": lambda: client.put(
+            "/api/session/workspace",
+            json={"workspace": {"blocks": {"n": 7}}, "base_rev": rev},
+            headers=p.headers,
+        ),
+    }
+    for name, send in requests.items():
+        with statements(services) as seen:
+            answer = send()
+        assert answer.status_code == 200, (name, answer.text)
+        locks = _locks(seen)
+        assert locks, (name, seen)
+        assert [_reads_json(s) for s in locks] == [[]] * len(locks), (name, locks)
+    view = p.state()
+    assert view["workspace"] == {"blocks": {"n": 7}}
+    assert view["workspace_rev"] == rev + 1
+
+
+def test_a_write_that_answers_with_the_view_makes_one_pool_call_on_postgres(
+    client, experiment, participant, monkeypatch
+) -> None:
+    p = participant(experiment(conditions=["dp"]), "one-call")
+    p.start_task()
+    services: Services = client.app.state.services
+    calls: list[str] = []
+    real = Services._in_thread
+
+    async def counted(self: Services, factory: Any, work: Any) -> Any:
+        calls.append("call")
+        return await real(self, factory, work)
+
+    monkeypatch.setattr(Services, "_in_thread", counted)
+    expected = 2 if services.engine.dialect.name == "sqlite" else 1
+    for path, body in (
+        ("/api/session/dp/run", {"program": ["input wood"]}),
+        ("/api/session/phase", {"phase": "task"}),
+    ):
+        calls.clear()
+        answer = p.post(path, body)
+        assert answer.status_code == 200, answer.text
+        view = answer.json().get("session", answer.json())
+        assert view["phase"] == "task"
+        assert len(calls) == expected, (path, calls)
+    run = p.post("/api/session/dp/run", {"program": ["input wood"]}).json()
+    clocks = ("seconds_left", "deadline_seconds")  # counting down between the two answers
+    after = p.state()
+    assert {k: v for k, v in run["session"].items() if k not in clocks} == {
+        k: v for k, v in after.items() if k not in clocks
+    }
