@@ -55,6 +55,7 @@ from natprog.jobs.rq_runner import CANCEL_CHANNEL, CANCEL_KEY, QUEUE, connect
 from natprog.jobs.runner import JobOutcome, PlanRequest
 from natprog.settings import get_settings
 from natprog.study import job_holders, search_jobs
+from natprog.study.states import JobStatus
 
 log = logging.getLogger(__name__)
 
@@ -218,7 +219,8 @@ class _Beat:
                             else False
                         )
                     if state is None or state:
-                        self._runtime.cancel(job_id)  # cancelled, or no longer ours: stop
+                        # Cancelled (recorded), or no longer ours (only stopped).
+                        self._runtime.cancel(job_id, record=state is not None)
                 except Exception:
                     log.exception("heartbeat of job %s failed", job_id)
 
@@ -239,15 +241,39 @@ class Runtime:
         self._factory = session_factory(self._engine)
         self.searcher = Searcher(settings.worker_nice)
         self._beat = _Beat(self._beat_engine, self)
+        self._beat_factory = session_factory(self._beat_engine)
         self._lock = threading.Lock()
         self._current: tuple[str, PoolWorker] | None = None
+        self._started = 0.0  # when the current job was claimed (time.monotonic)
+        self._recorded: str | None = None  # the job whose cancel `cancel` has recorded
         self._killed: str | None = None  # the job whose child `kill_current` killed
 
-    def cancel(self, job_id: str) -> None:
-        """Set the cancel flag of `job_id`'s search, if it is the one running here."""
+    def cancel(self, job_id: str, *, record: bool = True) -> None:
+        """Set the cancel flag of `job_id`'s search, if it is the one running here, and
+        (`record`) record the job as cancelled at once.
+
+        Why at once: the participant waits for the job to be final, and the search process
+        runs at a low CPU priority (NATPROG_WORKER_NICE). On a busy machine it took it
+        50–170 ms to be scheduled, see its flag and answer; this worker process, not niced,
+        records the cancel in the time of one transaction. The search still stops by its
+        flag (or is stopped hard, which `apply_outcome` then notes), and its own outcome,
+        arriving later, finds the job final and is dropped. The record locks the session
+        first as every writer does (`apply_outcome`), so it and a plan found at the same
+        moment cannot both win."""
         with self._lock:
-            if self._current is not None and self._current[0] == job_id:
-                self._current[1].cancelled.set()
+            if self._current is None or self._current[0] != job_id:
+                return
+            self._current[1].cancelled.set()
+            if not record or self._recorded == job_id:
+                return
+            self._recorded = job_id
+            seconds = time.monotonic() - self._started
+        outcome = JobOutcome(job_id, JobStatus.CANCELLED, None, None, None, round(seconds, 3))
+        try:
+            with self._beat_factory() as db:
+                search_jobs.apply_outcome(db, outcome)
+        except Exception:  # the search's own outcome records it instead
+            log.exception("could not record the cancel of job %s", job_id)
 
     def kill_current(self) -> None:
         """SIGKILL the running search's process (the hard stop)."""
@@ -273,13 +299,14 @@ class Runtime:
         with self._lock:
             w.cancelled.clear()  # before the hand-over: a cancel from now on is kept
             self._current = (job_id, w)
+            self._started = time.monotonic()
             self._killed = None
         self._beat.watch(job_id, owner)
         try:
             if self.redis is not None:
                 try:
                     if self.redis.exists(CANCEL_KEY.format(job_id)):
-                        w.cancelled.set()  # published before this job was current here
+                        self.cancel(job_id)  # published before this job was current here
                 except RedisError:
                     log.warning("cancels for job %s come from the database only", job_id)
             try:

@@ -14,7 +14,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from datetime import timedelta
 from pathlib import Path
 
@@ -152,12 +152,26 @@ def wait_status(
 ) -> PlannerJob:
     """The job once it is in one of `statuses`, read every 20 ms (on one connection: a new
     one per read would cost the loaded machine more than the read)."""
+    return wait_job(database_url, job_id, lambda job: job.status in statuses, timeout)
+
+
+def wait_hard_stop(database_url: str, job_id: str, timeout: float = 10.0) -> PlannerJob:
+    """The job once its error notes the hard stop (api's RqRunner, after the cancel grace):
+    it is final before that, recorded cancelled when its worker got the cancel."""
+    return wait_job(
+        database_url, job_id, lambda job: "stopped it hard" in (job.error or ""), timeout
+    )
+
+
+def wait_job(
+    database_url: str, job_id: str, done: Callable[[PlannerJob], bool], timeout: float
+) -> PlannerJob:
     deadline = time.monotonic() + timeout
     engine = make_engine(database_url, pool_size=1, max_overflow=0)
     try:
         while True:
             job = job_row(database_url, job_id, engine)
-            if job.status in statuses:
+            if done(job):
                 return job
             late = f"job {job_id} is {job.status} ({job.error}) after {timeout} s"
             assert time.monotonic() < deadline, late

@@ -28,6 +28,7 @@ from tests.jobs.rq_fixtures import (
     queued_row,
     redis_db,
     rq_app,
+    wait_hard_stop,
     wait_status,
 )
 
@@ -111,8 +112,15 @@ def test_a_search_that_ignores_its_cancel_is_stopped_hard(api, exp, pg_url, work
     wait_status(pg_url, job_id, ("running",))
     t0 = time.monotonic()
     p.post(f"/api/session/jobs/{job_id}/cancel")
+    # Final at once, recorded by the worker when the cancel arrived, though its frozen
+    # search never answers (queue_worker `Runtime.cancel`): the participant need not wait
+    # for the hard stop, 2 s later.
     row = wait_status(pg_url, job_id, FINAL_JOB, timeout=10)
-    assert row.status == "cancelled" and "stopped it hard" in (row.error or ""), row.error
+    assert row.status == "cancelled" and row.error is None, (row.status, row.error)
+    assert time.monotonic() - t0 < 1.0
+    # The hard stop comes all the same, and is noted as the job's error.
+    row = wait_hard_stop(pg_url, job_id)
+    assert row.status == "cancelled"
     assert time.monotonic() - t0 < 2.0 + 1.5
     workers.wait_for(2)  # the worker lives on (only its work horse was killed)
 

@@ -34,6 +34,7 @@ from tests.jobs.rq_fixtures import (
     queued_row,
     redis_db,
     rq_app,
+    wait_hard_stop,
     wait_status,
 )
 
@@ -147,8 +148,8 @@ def test_a_hard_stop_kills_the_search_process_and_a_fresh_one_serves_the_next_jo
     wait_status(pg_url, job_id, ("running",))
     assert search_pid(pg_url, job_id) == before  # the stubborn search is in that process
     p.post(f"/api/session/jobs/{job_id}/cancel")
-    row = wait_status(pg_url, job_id, FINAL_JOB, timeout=10)
-    assert row.status == "cancelled" and "stopped it hard" in (row.error or ""), row.error
+    row = wait_hard_stop(pg_url, job_id)
+    assert row.status == "cancelled"
     after = search_pid(pg_url, solved_quick(api, exp, pg_url))
     assert after != before and not psutil.pid_exists(before)
     assert worker_pid(pool) == worker  # the worker lived on
