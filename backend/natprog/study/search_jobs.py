@@ -260,13 +260,17 @@ def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -
         job.cancel_requested = True
         touch(session)
         events.log(db, session.experiment_id, "job_cancel_requested", {"job_id": job.id}, session)
+        if job.status == JobStatus.QUEUED:
+            # Not started yet: finished in the same commit as the request, so the job is final
+            # the moment the cancel is acknowledged. No worker can take it any more (a claim
+            # needs it queued and not cancelled; exactly one of the two updates wins).
+            job_holders.finish(db, job, JobStatus.CANCELLED, None, only=(JobStatus.QUEUED,))
+        # Then the runner, with no transaction open here (on SQLite one would hold the write
+        # lock that the runner's own record of a job it finishes needs): it drops a queued
+        # job from its queue, or stops the search.
         db.commit()
         if runner.cancel(job.id):
-            db.refresh(job)  # a runner may finish a queued job at once (in its own session)
-        if job.status == "queued":
-            # Not started yet: finished here at once. No worker can take it any more (a claim
-            # needs it queued and not cancelled; exactly one of the two updates wins).
-            job_holders.finish(db, job, "cancelled", None, only=("queued",))
+            db.refresh(job)  # a runner may finish a job at once (in its own session)
     if job_holders.is_orphan(job, job_holders.STALE):
         job_holders.finish(
             db, job, JobStatus.CANCELLED, "cancelled: the process running it had stopped"
