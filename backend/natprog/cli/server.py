@@ -7,7 +7,7 @@ import os
 import shutil
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Final
 
 import typer
 
@@ -112,7 +112,8 @@ KEEP_ALIVE_SECONDS = 75
 
 # Named, not left to uvicorn's "auto": a missing package then fails at start instead of
 # falling back, silently, to the asyncio loop and h11 (each slower per request).
-SPEED: dict[str, str] = {"loop": "uvloop", "http": "httptools"}
+LOOP: Final = "uvloop"
+HTTP: Final = "httptools"
 
 
 @app.command("serve")
@@ -170,7 +171,8 @@ def serve_command(
             port=port,
             log_level="info",
             timeout_keep_alive=KEEP_ALIVE_SECONDS,
-            **SPEED,
+            loop=LOOP,
+            http=HTTP,
             **logs,
         )
         return
@@ -180,7 +182,8 @@ def serve_command(
         port=port,
         log_level="info",
         timeout_keep_alive=KEEP_ALIVE_SECONDS,
-        **SPEED,
+        loop=LOOP,
+        http=HTTP,
         **logs,
     )
 
