@@ -353,9 +353,8 @@ def _apply_plan(
         return {"applied": False, "reason": job.error}
     session.state = after.to_json()
     built = record_built(session, ctx, before, after)
-    # The parsed library this process shares between requests (read only here: the search
-    # gets its JSON), not a fresh parse of every row as `library_for` would make.
-    library = library_store.shared(db, session)[0].library
+    # A library of its own (`library_for`), not the shared parse: `learn` adds to it.
+    library, _ = library_store.library_for(db, session)
     assert isinstance(library, DSLibrary | NPLibrary)
     tree = PlanNode.from_json(result["tree"])
     added = library.learn(tree, {"generation": session.generation, "session": session.id})

@@ -19,6 +19,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy import update
 
 from natprog.api.main import create_app
+from natprog.craftlite import RAW
 from natprog.db import make_engine, session_factory
 from natprog.db.models import Experiment, LibraryEntry, StudySession, utcnow
 from natprog.study import experiments, sessions
@@ -207,3 +208,30 @@ def test_a_remembered_token_is_no_key_for_a_write(client, experiment, participan
     unknown = {"Authorization": "Bearer never-seen"}
     assert client.post("/api/session/heartbeat", headers=unknown).status_code == 401
     assert not sessions.token_known("never-seen")
+
+
+def test_a_solved_search_leaves_the_shared_parsed_library_as_it_was(
+    client, database_url, experiment, participant
+) -> None:
+    """What a search learns goes into a library of its own, then into new rows: the parsed
+    library other requests share for the old rows (`library_store.shared`) is not changed."""
+    from natprog.study import library_store
+
+    p = participant(experiment(), "shared-lib")
+    state = p.start_task()
+    book = state["recipe_book"]
+    item = next(i for i, (a, b) in book.items() if a in RAW and b in RAW)
+    engine = make_engine(database_url)
+    try:
+        with session_factory(engine)() as db:
+            row = db.get(StudySession, p.entry["session_id"])
+            assert row is not None
+            before = library_store.shared(db, row)[0]
+        size = len(before.library)
+        hint = f"craft {item} with {' and '.join(book[item])}"
+        job = p.post("/api/session/jobs", {"goal": item, "hint": hint}).json()
+        assert p.wait_job(job["id"])["status"] == "solved"
+        assert len(p.state()["library"]) == size + 1  # the search learnt an entry
+        assert len(before.library) == size == len(before.entries)
+    finally:
+        engine.dispose()
