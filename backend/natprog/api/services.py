@@ -191,13 +191,12 @@ class Services:
         while not self._stop.wait(self.watch_seconds):
             active = self.runner.active()
             relayed.intersection_update(active)
-            if not active:
+            pending = [a for a in active if a not in relayed]
+            if not pending:
                 continue
             try:
                 with self.read_sessions() as db:
-                    ids = db.scalars(
-                        _TO_STOP, {"ids": [a for a in active if a not in relayed], "now": utcnow()}
-                    ).all()
+                    ids = db.scalars(_TO_STOP, {"ids": pending, "now": utcnow()}).all()
                 for job_id in ids:
                     if self.runner.cancel(job_id):  # else tried again at the next look
                         relayed.add(job_id)

@@ -46,7 +46,7 @@ from redis import Redis
 from redis.exceptions import RedisError
 from rq import SimpleWorker
 from rq.worker_pool import WorkerPool
-from sqlalchemy.engine import Engine
+from sqlalchemy.orm import Session, sessionmaker
 
 from natprog.db import make_engine, session_factory
 from natprog.db.models import PlannerJob
@@ -169,8 +169,8 @@ class _Beat:
     without it) every HORSE_CHECK seconds: one thread and one connection for the worker's
     life, beating only while a job runs."""
 
-    def __init__(self, engine: Engine, runtime: Runtime) -> None:
-        self._factory = session_factory(engine)
+    def __init__(self, factory: sessionmaker[Session], runtime: Runtime) -> None:
+        self._factory = factory
         self._runtime = runtime
         self._cond = threading.Condition()
         self._job: tuple[str, str] | None = None
@@ -240,8 +240,9 @@ class Runtime:
         self._beat_engine = make_engine(settings.database_url, pool_size=1, max_overflow=0)
         self._factory = session_factory(self._engine)
         self.searcher = Searcher(settings.worker_nice)
-        self._beat = _Beat(self._beat_engine, self)
+        # The heartbeat's connection also records a cancel (`cancel`): both are brief.
         self._beat_factory = session_factory(self._beat_engine)
+        self._beat = _Beat(self._beat_factory, self)
         self._lock = threading.Lock()
         self._current: tuple[str, PoolWorker] | None = None
         self._started = 0.0  # when the current job was claimed (time.monotonic)
