@@ -200,3 +200,51 @@ def test_finish_racing_the_lease_sweeper_exactly_one_wins(
             _one_winner(database_url, sid, finish, swept)
     finally:
         engine.dispose()
+
+
+def test_cancels_of_a_queued_search_racing_a_workers_claim(
+    client, database_url, experiment, participant, fire
+):
+    """Two cancels (a double click) and a worker's claim of the same queued job at once:
+    either the job is cancelled in the cancel's commit and never claimed, or the claim won
+    and the job runs with its cancel asked for (its worker then stops it); one job_finished
+    at most, whatever the order."""
+    from natprog.study import job_holders
+    from tests.jobs.rq_fixtures import queued_row
+
+    p = participant(experiment(), "claim1")
+    p.start_task()
+    session_id = p.entry["session_id"]
+    engine = make_engine(database_url)
+    try:
+        for _ in range(5):
+            job_id = queued_row(database_url, session_id)
+
+            def claim(job_id: str = job_id) -> bool:
+                with session_factory(engine)() as db:
+                    return job_holders.claim(db, job_id, "rq:test-worker")
+
+            def cancel(job_id: str = job_id):
+                return p.post(f"/api/session/jobs/{job_id}/cancel")
+
+            first, second, claimed = fire([cancel, cancel, claim])
+            assert first.status_code == second.status_code == 200, (first.text, second.text)
+            [job] = _rows(database_url, select(PlannerJob).where(PlannerJob.id == job_id))
+            assert job.cancel_requested
+            if claimed is True:
+                assert job.status == "running" and job.owner == "rq:test-worker"
+            else:
+                assert claimed is False and job.status == "cancelled"
+            finished = _rows(
+                database_url,
+                select(Event).where(Event.session_id == session_id, Event.kind == "job_finished"),
+            )
+            ours = [e for e in finished if e.payload["job_id"] == job_id]
+            assert len(ours) == (0 if claimed else 1), [e.payload for e in ours]
+            if claimed:  # as its worker would, so that the next round may search
+                with session_factory(engine)() as db:
+                    row = db.get(PlannerJob, job_id)
+                    assert row is not None
+                    job_holders.finish(db, row, "cancelled", None)
+    finally:
+        engine.dispose()
