@@ -65,6 +65,11 @@ class Services:
         self.write_gate: asyncio.Lock | None = (
             asyncio.Lock() if self.engine.dialect.name == "sqlite" else None
         )
+        # Writes that all take one row lock (an entry takes its experiment's: an assignment
+        # is one decision over all the slots) queue here, one per process, for the same
+        # reason: waiting on the row lock, each held a pool thread, and a burst of arrivals
+        # took every thread of the process from the participants already in the task.
+        self.exclusive_gate = asyncio.Lock()
         # Database work of requests, NATPROG_DB_THREADS at a time (settings.db_threads).
         self.db_limiter = CapacityLimiter(settings.db_threads)
         self.admin_token = settings.resolved_admin_token()
@@ -115,15 +120,17 @@ class Services:
         self.read_engine.dispose()
 
     # -- transactions for requests -------------------------------------------------------
-    async def write(self, work: Callable[[Session], T]) -> T:
+    async def write(self, work: Callable[[Session], T], *, exclusive: bool = False) -> T:
         """Run `work(db)` as one write transaction in one thread-pool call: the database
         session is opened, committed and closed inside that call, so no transaction (on
         SQLite: the write lock) is ever held while the request waits for another pool
         thread. Everything `work` wrote is committed before this returns (acknowledged =
-        durable)."""
-        if self.write_gate is None:
+        durable). `exclusive`: `work` takes a lock that every other exclusive write takes
+        too, so they wait for one another in the event loop, not in pool threads."""
+        gate = self.write_gate or (self.exclusive_gate if exclusive else None)
+        if gate is None:
             return await self._in_thread(self.sessions, work)
-        async with self.write_gate:
+        async with gate:
             return await self._in_thread(self.sessions, work)
 
     async def read(self, work: Callable[[Session], T]) -> T:
