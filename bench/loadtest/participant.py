@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import random
+import ssl
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -65,6 +66,7 @@ class Client:
         self.metrics = metrics
         self.http = httpx.AsyncClient(
             base_url=base,
+            verify=_tls(),
             timeout=HTTP_TIMEOUT,
             limits=httpx.Limits(max_connections=8, max_keepalive_connections=8),
         )
@@ -110,6 +112,18 @@ class Client:
 
     async def close(self) -> None:
         await self.http.aclose()
+
+
+_TLS: list[ssl.SSLContext] = []
+
+
+def _tls() -> ssl.SSLContext:
+    """One TLS context for every client. httpx builds one per client otherwise, 21 ms each:
+    for 208 participants 4.4 s of the event loop before the first request, so the first 30
+    arrivals of a "spread" run entered all at once (RESULTS §12, enter p95 375 ms)."""
+    if not _TLS:
+        _TLS.append(ssl.create_default_context())
+    return _TLS[0]
 
 
 @dataclass
