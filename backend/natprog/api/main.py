@@ -52,12 +52,16 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     app.state.limits = Limits(settings)
     errors.install(app)
 
-    app.add_middleware(metrics.RequestMetrics)  # innermost: sees the route matched
     # Compress responses: the Blockly bundle is ~1 MB raw, ~0.3 MB gzipped.
     app.add_middleware(GZipMiddleware, minimum_size=1024)
-    # Outermost of these: no route ever sees a body that is too big, not JSON, or not storable.
+    # Outside the compression: no route ever sees a body that is too big, not JSON, or not
+    # storable.
     app.add_middleware(BodyGuard)
-    app.add_middleware(SecurityHeaders)  # outermost: on every answer, refusals included
+    app.add_middleware(SecurityHeaders)  # on every answer, refusals included
+    # Outermost: the latency it records includes every middleware's work (refusals, the
+    # headers, compression), not only the route's; it reads the route the router matched
+    # from the scope afterwards.
+    app.add_middleware(metrics.RequestMetrics)
     app.include_router(health.router)
     app.include_router(participant.router)
     app.include_router(admin.router)

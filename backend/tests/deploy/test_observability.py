@@ -38,12 +38,16 @@ def test_metrics_report_requests_by_route_and_the_study_state(tmp_path) -> None:
     count = "natprog_http_request_duration_seconds_count"
     health = {"method": "GET", "route": "/api/health", "status": "2xx"}
     job = {"route": "/api/session/jobs/{job_id}", "status": "4xx"}
+    # Refused by a middleware before any route: timed too (the timer is outermost).
+    refused = {"method": "POST", "route": "unmatched", "status": "4xx"}
     with TestClient(create_app(make_settings(url))) as client:
         before = client.get("/metrics", headers=ADMIN).text  # this process's earlier tests
         for _ in range(3):
             assert client.get("/api/health").status_code == 200
         for job_id in ("nope", "other"):
             assert client.get(f"/api/session/jobs/{job_id}").status_code == 401
+        not_json = {"content-type": "text/plain"}
+        assert client.post("/api/session/events", content=b"x", headers=not_json).status_code == 415
         assert client.get("/metrics").status_code == 401  # the admin token is required
         response = client.get("/metrics", headers=ADMIN)
         assert response.status_code == 200
@@ -52,6 +56,7 @@ def test_metrics_report_requests_by_route_and_the_study_state(tmp_path) -> None:
     assert (sample(text, count, **health) or 0) - (sample(before, count, **health) or 0) == 3
     # By route template, not by path: every job id counts under one route.
     assert (sample(text, count, **job) or 0) - (sample(before, count, **job) or 0) == 2
+    assert (sample(text, count, **refused) or 0) - (sample(before, count, **refused) or 0) == 1
     assert sample(text, "natprog_workers") == 2  # the local pool's
     assert sample(text, "natprog_queue_depth") == 0
     assert sample(text, "natprog_running_searches") == 0
