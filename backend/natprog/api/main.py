@@ -20,6 +20,7 @@ from natprog.api.responses.common import declare_body_refusals
 from natprog.api.routes import admin, flow, health, participant, prolific
 from natprog.api.services import Services
 from natprog.api.strict_json import BodyGuard, SafeJSONResponse
+from natprog.heap import freeze_startup_objects
 from natprog.jobs import JobRunner
 from natprog.settings import Settings, get_settings
 
@@ -33,6 +34,7 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
         app.state.database_state.watch(services.engine, services.sessions)
         services.start()
         app.state.services = services
+        freeze_startup_objects()
         try:
             yield
         finally:

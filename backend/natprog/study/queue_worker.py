@@ -50,6 +50,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from natprog.db import make_engine, session_factory
 from natprog.db.models import PlannerJob
+from natprog.heap import freeze_startup_objects
 from natprog.jobs.pool import PoolWorker, Slots, exit_reason
 from natprog.jobs.rq_runner import CANCEL_CHANNEL, CANCEL_KEY, QUEUE, connect
 from natprog.jobs.runner import JobOutcome, PlanRequest
@@ -411,6 +412,7 @@ class PlannerWorker(SimpleWorker):
         _worker = self
         _runtime.searcher.prestart()
         super().bootstrap(*args, **kwargs)
+        freeze_startup_objects()
 
     def subscribe(self) -> None:
         """RQ's command channel and the cancel channel on one pubsub connection and thread:

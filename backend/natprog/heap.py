@@ -1,0 +1,24 @@
+"""The interpreter's cyclic garbage collector, set for processes that live as long as a study.
+
+Why: a full collection walks every object the collector tracks, and the whole process waits
+for it. An API process tracks about 170,000 objects once its imports and its app have started
+(FastAPI, SQLAlchemy, pydantic, the routes' models); under the 200-participant load each of its
+full collections took 140–310 ms, 7–9 times in two minutes per process, and every request in
+that process waited meanwhile: the stalls behind most of the load test's p95 (bench/RESULTS.md
+§12d). Objects that exist once a process has started live as long as it does, so they are
+moved out of the collector's sight (`gc.freeze`); later collections walk only what came after.
+"""
+
+from __future__ import annotations
+
+import gc
+
+
+def freeze_startup_objects() -> None:
+    """Collect the garbage start-up left, then exempt everything still alive from later
+    collections. Once per process: a second app started in the same process (the tests start
+    many) changes nothing, so that only a process's own start-up is frozen, and only once."""
+    if gc.get_freeze_count():
+        return
+    gc.collect()
+    gc.freeze()
