@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import math
 import re
 import shutil
@@ -191,6 +192,11 @@ async def drive(
         info.update(workspace=workspace, probes=probes, regular=regular)
         people = [Participant(run, i, main_id) for i in range(regular)]
         people += [Participant(run, regular + i, probe_id, probe=True) for i in range(probes)]
+        # The load generator is the measuring instrument: its own full collections (up to
+        # 270 ms with 200 participants' clients) stalled every participant's clock at once.
+        # What exists now lives for the whole run; later collections skip it (natprog.heap).
+        gc.collect()
+        gc.freeze()
         tasks = [asyncio.create_task(p.main()) for p in people]
         watch = asyncio.create_task(monitor(run, admin))
         done, pending = await asyncio.wait(tasks, timeout=args.seconds + DRAIN_CAP)
