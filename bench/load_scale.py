@@ -33,7 +33,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from contextlib import suppress
+from contextlib import nullcontext, suppress
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +50,8 @@ from loadtest.scenario import outcome as scenario_outcome
 from loadtest.server import Server, fresh_database
 from loadtest.server_latency import RouteLatency, latencies, scrape
 from loadtest.settings import ADMIN_TOKEN, NATPROG, TARGET_P95
+from loadtest.wire import Capture, WireLatencies
+from loadtest.wire import read as read_wire
 
 QUEUE_URL = "redis://127.0.0.1:6379/4"  # the benchmarks' (tests own 1-3 and 5)
 
@@ -142,9 +145,13 @@ def run(args: argparse.Namespace) -> tuple[Outcome, dict[str, Any]]:
                 startup = server.start()
                 print(f"up on {server.base} in {startup:.1f} s", flush=True)
                 before = scrape(server.base, ADMIN_TOKEN)
-                with RssSampler(server) as sampler:
+                capture = Capture(server.port, workdir / "wire.pcap")
+                no_capture = Capture.available()
+                capturing = capture if no_capture is None else nullcontext()
+                with RssSampler(server) as sampler, capturing:
                     metrics, burst, info = asyncio.run(drive(server, args, sampler))
                 on_server = latencies(before, scrape(server.base, ADMIN_TOKEN))
+                wire = on_the_wire(capture, no_capture, list(metrics.latency))
             finally:
                 server.stop()
             problems = server_log_problems(server.log_path)
@@ -157,10 +164,71 @@ def run(args: argparse.Namespace) -> tuple[Outcome, dict[str, Any]]:
     requests = sum(len(v) for e, v in metrics.latency.items() if is_load_endpoint(e))
     extra = {
         "on_server": [r for r in on_server if is_load_endpoint(r.endpoint)],
+        "wire": wire,
         "requests": requests,
         "api_cpu_ms_per_request": 1000 * outcome.cpu["api_cores"] * wall / max(requests, 1),
     }
     return outcome, extra
+
+
+def on_the_wire(capture: Capture, no_capture: str | None, templates: list[str]) -> Wire:
+    """The capture's latencies per participant endpoint, or why there are none."""
+    why = no_capture or capture.problem
+    if why or not capture.path.exists():
+        return Wire(None, why or "tcpdump wrote no capture")
+    found = read_wire(capture.path, capture.port, templates)
+    found.dropped = capture.dropped
+    found.by_endpoint = {e: v for e, v in found.by_endpoint.items() if is_load_endpoint(e)}
+    return Wire(found, "")
+
+
+@dataclass
+class Wire:
+    found: WireLatencies | None
+    why_not: str  # why there was no capture ('' when there was)
+
+    def met(self) -> tuple[int, int]:
+        """Endpoints with p95 < 100 ms on the wire, of all endpoints captured."""
+        assert self.found is not None
+        rows = self.found.by_endpoint.values()
+        return sum(percentile(v, 0.95) < TARGET_P95 for v in rows), len(rows)
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def wire_table(wire: Wire) -> str:
+    """Per participant endpoint, first request packet → last answer packet (kernel stamps)."""
+    if wire.found is None:
+        return f"**Latency on the wire**: not measured ({wire.why_not})."
+    met, total = wire.met()
+    found = wire.found
+    head = (
+        "**Latency per endpoint on the wire** (tcpdump on the loopback: a request's first "
+        "packet → its answer's last packet, as the kernel stamped them; what a participant's "
+        "browser on another machine waits for, less the network; bench/loadtest/wire.py; "
+        f"{met} of {total} endpoints with p95 < 100 ms; {found.dropped} packets dropped, "
+        f"{found.unmatched} requests without an answer in the capture)"
+    )
+    rows = sorted(found.by_endpoint.items())
+    table = markdown_table(
+        ("endpoint", "n", "p50", "p95", "p99", "max", "p95 < 100 ms?"),
+        [
+            (
+                endpoint,
+                len(v),
+                f"{1000 * percentile(v, 0.5):.1f} ms",
+                f"{1000 * percentile(v, 0.95):.0f} ms",
+                f"{1000 * percentile(v, 0.99):.0f} ms",
+                f"{1000 * max(v):.0f} ms",
+                "yes" if percentile(v, 0.95) < TARGET_P95 else "**no**",
+            )
+            for endpoint, v in rows
+        ],
+    )
+    return f"{head}\n\n{table}"
 
 
 def server_table(rows: list[RouteLatency]) -> str:
@@ -220,6 +288,8 @@ def write(outcome: Outcome, extra: dict[str, Any], args: argparse.Namespace) -> 
             section(outcome, args, echo=False),
             "",
             server_table(extra["on_server"]),
+            "",
+            wire_table(extra["wire"]),
         ]
     )
     RESULTS_DIR.mkdir(exist_ok=True)
@@ -251,6 +321,7 @@ def main() -> None:
     outcome, extra = run(args)
     print(section(outcome, args, echo=True))
     print(server_table(extra["on_server"]))
+    print(wire_table(extra["wire"]))
     print(f"API CPU per request: {extra['api_cpu_ms_per_request']:.2f} ms")
     if not args.no_write:
         print(f"wrote {write(outcome, extra, args)}")
