@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench demo clean frontend test-backend test-frontend test-e2e client lint-frontend redis deploy-tools
+.PHONY: run test lint bench demo clean frontend test-backend test-frontend test-e2e client lint-frontend redis deploy-tools bench-tools
 
 $(STAMP): backend/pyproject.toml
 	python3 -m venv $(VENV)
@@ -76,8 +76,12 @@ lint: $(STAMP) lint-frontend
 	$(VENV)/bin/ruff format --check backend bench
 	cd backend && ../$(VENV)/bin/mypy  # config in backend/pyproject.toml: 0 errors
 
-bench: $(STAMP)
+bench: $(STAMP) bench-tools
 	$(PY) bench/run_all.py
+
+# tcpdump: the load tests' wire clock (bench/loadtest/wire.py).
+bench-tools: redis
+	command -v tcpdump >/dev/null || (apt-get update -qq && apt-get install -y -qq tcpdump >/dev/null)
 
 clean:
 	rm -rf $(VENV)
