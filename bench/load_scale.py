@@ -17,6 +17,12 @@ CPU is sampled for the API processes, the workers (and their work horses) and th
 Postgres backends; the API's CPU per request is its CPU time over the steady phase divided by
 the participant requests answered.
 
+Latency on three clocks: the load generator's (send → answer read: it shares the 2 cores, so
+its own event loop's lag is in it), the app's histogram (from the outermost middleware; it
+misses the wait for an API process's event loop) and the wire (tcpdump on the loopback: the
+request's first packet → the answer's last packet, what a participant on another machine waits
+for less the network; bench/loadtest/wire.py, needs tcpdump: `make bench-tools`).
+
 Run: .venv/bin/python bench/load_scale.py [--participants 200] [--seconds 120]
      [--arrival-spread 30]
      [--api-processes 2] [--worker-processes 2]
