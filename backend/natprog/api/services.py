@@ -15,6 +15,7 @@ from sqlalchemy import bindparam, or_, select
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
+from natprog.api.keyed_locks import KeyedLocks
 from natprog.db import make_engine, session_factory
 from natprog.db.leader import Leadership
 from natprog.db.models import PlannerJob, StudySession, utcnow
@@ -65,11 +66,11 @@ class Services:
         self.write_gate: asyncio.Lock | None = (
             asyncio.Lock() if self.engine.dialect.name == "sqlite" else None
         )
-        # Writes that all take one row lock (an entry takes its experiment's: an assignment
-        # is one decision over all the slots) queue here, one per process, for the same
-        # reason: waiting on the row lock, each held a pool thread, and a burst of arrivals
-        # took every thread of the process from the participants already in the task.
-        self.exclusive_gate = asyncio.Lock()
+        # Writes that take the same row lock (an entry takes its experiment's: an assignment
+        # is one decision over all the slots) queue here, one at a time per lock and process,
+        # for the same reason: waiting on the row lock, each held a pool thread, and a burst
+        # of arrivals took every thread of the process from the participants in the task.
+        self.exclusive = KeyedLocks()
         # Database work of requests, NATPROG_DB_THREADS at a time (settings.db_threads).
         self.db_limiter = CapacityLimiter(settings.db_threads)
         self.admin_token = settings.resolved_admin_token()
@@ -120,18 +121,20 @@ class Services:
         self.read_engine.dispose()
 
     # -- transactions for requests -------------------------------------------------------
-    async def write(self, work: Callable[[Session], T], *, exclusive: bool = False) -> T:
+    async def write(self, work: Callable[[Session], T], *, exclusive: str | None = None) -> T:
         """Run `work(db)` as one write transaction in one thread-pool call: the database
         session is opened, committed and closed inside that call, so no transaction (on
         SQLite: the write lock) is ever held while the request waits for another pool
         thread. Everything `work` wrote is committed before this returns (acknowledged =
-        durable). `exclusive`: `work` takes a lock that every other exclusive write takes
-        too, so they wait for one another in the event loop, not in pool threads."""
-        gate = self.write_gate or (self.exclusive_gate if exclusive else None)
-        if gate is None:
-            return await self._in_thread(self.sessions, work)
-        async with gate:
-            return await self._in_thread(self.sessions, work)
+        durable). `exclusive`: the name of a row lock `work` takes; writes that take the same
+        one wait for one another in the event loop, not in pool threads."""
+        if self.write_gate is not None:
+            async with self.write_gate:
+                return await self._in_thread(self.sessions, work)
+        if exclusive is not None:
+            async with self.exclusive.hold(exclusive):
+                return await self._in_thread(self.sessions, work)
+        return await self._in_thread(self.sessions, work)
 
     async def read(self, work: Callable[[Session], T]) -> T:
         """As `write`, for requests that only read (on SQLite: a snapshot, no write lock)."""

@@ -83,7 +83,7 @@ async def enter(experiment_id: str, body: EnterBody, services: ServicesDep) -> d
         lambda db: assignment.enter(
             db, experiment_id, body.prolific_pid, body.study_id, body.session_id
         ),
-        exclusive=True,  # every entry takes the experiment's row lock
+        exclusive=f"experiment {experiment_id}",  # every entry takes the experiment's row lock
     )
     data: dict[str, Any] = {"status": entry.kind, "message": entry.message}
     if entry.kind == EntryKind.SESSION:
