@@ -5,8 +5,12 @@ for it. An API process tracks about 170,000 objects once its imports and its app
 (FastAPI, SQLAlchemy, pydantic, the routes' models); under the 200-participant load each of its
 full collections took 140–310 ms, 7–9 times in two minutes per process, and every request in
 that process waited meanwhile: the stalls behind most of the load test's p95 (bench/RESULTS.md
-§12d). Objects that exist once a process has started live as long as it does, so they are
-moved out of the collector's sight (`gc.freeze`); later collections walk only what came after.
+§12d). What exists once a process has imported and built its app (modules, classes, the
+routes, the engines) lives as long as the process, so it is moved out of the collector's sight
+(`gc.freeze`); later collections walk only what came after. A frozen object is still freed by
+reference counting; only a frozen cycle that later becomes garbage stays, which start-up
+objects do not become. Used by API processes and RQ worker processes; search processes do
+not need it: the planner pauses the collector for each search itself (`planning.search`).
 """
 
 from __future__ import annotations

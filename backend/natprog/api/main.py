@@ -32,9 +32,10 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         services = Services(settings, runner)
         app.state.database_state.watch(services.engine, services.sessions)
+        # Before the background threads start: what they hold is theirs, not start-up's.
+        freeze_startup_objects()
         services.start()
         app.state.services = services
-        freeze_startup_objects()
         try:
             yield
         finally:

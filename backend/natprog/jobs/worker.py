@@ -29,7 +29,6 @@ from multiprocessing.context import BaseContext
 from typing import Any, Protocol
 
 from natprog.craftlite import RecipeBook, State
-from natprog.heap import freeze_startup_objects
 from natprog.jobs.runner import JobOutcome, PlanRequest
 from natprog.planning.search import release, solve
 from natprog.study.states import JobStatus
@@ -182,7 +181,6 @@ def main(
         die_with(die_with_parent)
     if nice:
         os.nice(nice)
-    freeze_startup_objects()
     results.send(("ready", os.getpid()))
     parent = parent_process()
     while True:
