@@ -231,6 +231,7 @@ async def drive(
                 server.base, burst, burst_id, args.participants
             )
     finally:
+        gc.unfreeze()  # a second scenario in this process (load_api.py --db both) starts anew
         await admin.close()
     return metrics, burst, info
 

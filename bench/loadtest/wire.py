@@ -1,5 +1,6 @@
-"""Each request's latency on the wire: from its first packet reaching the API's port to the
-last packet of its answer, as the kernel stamped them on the loopback interface (tcpdump).
+"""Each request's latency on the wire: from its first data packet reaching the API's port to
+the last packet of its answer, as the kernel stamped them on the loopback interface (tcpdump).
+A new connection's handshake is not in it (with keep-alive, one per participant and tab).
 
 Why: the load generator shares the machine's two cores with the servers. Its own clock reads
 an answer only when its event loop gets to it, and that loop lags (p95 25–50 ms under the
@@ -14,7 +15,9 @@ them the load test says so and reports the other two clocks only.
 
 from __future__ import annotations
 
+import os
 import re
+import select
 import shutil
 import signal
 import struct
@@ -60,42 +63,58 @@ class Capture:
             + ["tcp", "port", str(self.port)],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
-            text=True,
         )
         assert self.proc.stderr is not None
+        said = b""
         deadline = time.monotonic() + 10
-        while time.monotonic() < deadline:  # "listening on lo, …" once it captures
-            line = self.proc.stderr.readline()
-            if "listening on" in line:
+        while b"listening on" not in said:  # what tcpdump says once it captures
+            left = deadline - time.monotonic()
+            if left <= 0 or self.proc.poll() is not None:
+                self._stop()
+                self.problem = f"tcpdump did not start: {said.decode(errors='replace')[-300:]}"
                 return self
-            if not line and self.proc.poll() is not None:
-                break
-        self.problem = f"tcpdump did not start: {self.proc.stderr.read()[-300:]}"
+            if select.select([self.proc.stderr], [], [], left)[0]:
+                said += os.read(self.proc.stderr.fileno(), 4096)
         return self
 
     def __exit__(self, *exc: object) -> None:
-        assert self.proc is not None and self.proc.stderr is not None
+        self.dropped = _dropped(self._stop())
+
+    def _stop(self) -> str:
+        """Stop tcpdump (SIGINT: it writes out what it holds; SIGKILL if it does not stop);
+        what it said on stderr."""
+        assert self.proc is not None
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
-        _, err = self.proc.communicate(timeout=30)
-        found = re.search(r"(\d+) packets? dropped by kernel", err or "")
-        self.dropped = int(found[1]) if found else 0
+        try:
+            _, err = self.proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            _, err = self.proc.communicate()
+        return (err or b"").decode(errors="replace")
+
+
+def _dropped(said: str) -> int:
+    found = re.search(r"(\d+) packets? dropped by kernel", said)
+    return int(found[1]) if found else 0
 
 
 def read(path: Path, port: int, templates: list[str]) -> WireLatencies:
     """Per endpoint template ("POST /api/session/jobs/{id}/cancel"), each request's time from
     its first packet to the last packet of its answer. HTTP/1.1 without pipelining: on one
-    connection an answer ends before the next request starts."""
+    connection an answer ends before the next request starts. A request's first segment sent
+    again (a TCP retransmit: the same sequence number) is the same request."""
     data = path.read_bytes()
     nano = struct.unpack("<I", data[:4])[0] == 0xA1B23C4D
     skip = LINK_HEADER.get(struct.unpack("<I", data[20:24])[0], 14)
     match = _matcher(templates)
-    open_: dict[int, tuple[float, str, float | None]] = {}  # client port → start, endpoint, last
+    # client port → the open request's start, endpoint, last answer packet, first sequence no.
+    open_: dict[int, tuple[float, str, float | None, int]] = {}
     out = WireLatencies()
     found: dict[str, list[float]] = defaultdict(list)
 
     def close(client: int) -> None:
-        start, endpoint, last = open_.pop(client)
+        start, endpoint, last, _ = open_.pop(client)
         if last is None:
             out.unmatched += 1
         elif endpoint:
@@ -110,20 +129,23 @@ def read(path: Path, port: int, templates: list[str]) -> WireLatencies:
         ip = packet[skip:]
         if len(ip) < 20 or ip[0] >> 4 != 4:
             continue
+        ip = ip[: struct.unpack(">H", ip[2:4])[0]]  # without a link's padding
         tcp = ip[(ip[0] & 15) * 4 :]
-        source, dest = struct.unpack(">HH", tcp[:4])
+        source, dest, seq = struct.unpack(">HHI", tcp[:8])
         payload = tcp[(tcp[12] >> 4) * 4 :]
         if not payload:
             continue
         if dest == port and payload[:4] in METHODS:
             if source in open_:
+                if open_[source][3] == seq:  # a retransmit of the open request
+                    continue
                 close(source)
             line = payload.split(b"\r\n", 1)[0].decode("latin-1").split(" ")
             target = line[1].split("?", 1)[0] if len(line) > 1 else ""
-            open_[source] = (stamp, match(f"{line[0]} {target}"), None)
+            open_[source] = (stamp, match(f"{line[0]} {target}"), None, seq)
         elif source == port and dest in open_:
-            start, endpoint, _ = open_[dest]
-            open_[dest] = (start, endpoint, stamp)
+            start, endpoint, _, first = open_[dest]
+            open_[dest] = (start, endpoint, stamp, first)
     for client in list(open_):
         close(client)
     out.by_endpoint = dict(found)

@@ -22,11 +22,12 @@ PORT, CLIENT, OTHER = 8000, 50001, 50002
 TEMPLATES = ["GET /api/session", "GET /api/session/jobs/{id}", "POST /api/session/jobs"]
 
 
-def packet(stamp: float, source: int, dest: int, payload: bytes) -> bytes:
-    tcp = struct.pack(">HHIIBBHHH", source, dest, 0, 0, 5 << 4, 0x18, 65535, 0, 0) + payload
+def packet(stamp: float, source: int, dest: int, payload: bytes, seq: int | None = None) -> bytes:
+    seq = round(stamp * 1000) if seq is None else seq  # each segment its own, unless resent
+    tcp = struct.pack(">HHIIBBHHH", source, dest, seq, 0, 5 << 4, 0x18, 65535, 0, 0) + payload
     home = b"\x7f\0\0\1"
     ip = struct.pack(">BBHHHBBH4s4s", 0x45, 0, 20 + len(tcp), 0, 0, 64, 6, 0, home, home)
-    frame = b"\0" * 12 + b"\x08\x00" + ip + tcp
+    frame = b"\0" * 12 + b"\x08\x00" + ip + tcp + b"\0" * 6  # padded, as some links do
     sec, usec = int(stamp), round((stamp - int(stamp)) * 1e6)
     return struct.pack("<IIII", sec, usec, len(frame), len(frame)) + frame
 
@@ -47,8 +48,10 @@ def test_each_request_runs_to_its_answers_last_packet(tmp_path) -> None:
             # Another connection, interleaved; a job id in the path.
             packet(10.001, OTHER, PORT, b"GET /api/session/jobs/ab12?x=1 HTTP/1.1\r\n\r\n"),
             packet(10.051, PORT, OTHER, b"HTTP/1.1 200 OK\r\n\r\n{}"),
-            # The same connection's next request, its body in a packet of its own.
-            packet(11.000, CLIENT, PORT, b"POST /api/session/jobs HTTP/1.1\r\n\r\n"),
+            # The same connection's next request, its body in a packet of its own, its first
+            # segment sent twice (a TCP retransmit: the same sequence number).
+            packet(11.000, CLIENT, PORT, b"POST /api/session/jobs HTTP/1.1\r\n\r\n", seq=7),
+            packet(11.010, CLIENT, PORT, b"POST /api/session/jobs HTTP/1.1\r\n\r\n", seq=7),
             packet(11.001, CLIENT, PORT, b'{"item": "torch"}'),
             packet(11.020, PORT, CLIENT, b"HTTP/1.1 200 OK\r\n\r\n{}"),
             # A request the capture holds no answer to, and one to no known endpoint.
