@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 
 from natprog.api.keyed_locks import KeyedLocks
 
@@ -43,10 +44,8 @@ def test_a_failing_holder_releases_the_lock() -> None:
             raise ValueError("boom")
 
     async def scenario() -> None:
-        try:
+        with contextlib.suppress(ValueError):
             await fail()
-        except ValueError:
-            pass
         async with locks.hold("x"):
             pass
 
