@@ -48,9 +48,9 @@ import psutil
 import redis
 
 import loadtest.metrics as load_metrics
-from common import machine_info, markdown_table
+from common import machine_info, markdown_table, summary
 from loadtest.metrics import RssSampler
-from loadtest.report import RESULTS_DIR, is_load_endpoint, section
+from loadtest.report import RESULTS_DIR, figures, is_load_endpoint, section
 from loadtest.scenario import Outcome, drive, server_log_problems
 from loadtest.scenario import outcome as scenario_outcome
 from loadtest.server import Server, fresh_database
@@ -197,12 +197,7 @@ class Wire:
         """Endpoints with p95 < 100 ms on the wire, of all endpoints captured."""
         assert self.found is not None
         rows = self.found.by_endpoint.values()
-        return sum(percentile(v, 0.95) < TARGET_P95 for v in rows), len(rows)
-
-
-def percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+        return sum(summary(v)["p95"] < TARGET_P95 for v in rows), len(rows)
 
 
 def wire_table(wire: Wire) -> str:
@@ -225,11 +220,8 @@ def wire_table(wire: Wire) -> str:
             (
                 endpoint,
                 len(v),
-                f"{1000 * percentile(v, 0.5):.1f} ms",
-                f"{1000 * percentile(v, 0.95):.0f} ms",
-                f"{1000 * percentile(v, 0.99):.0f} ms",
-                f"{1000 * max(v):.0f} ms",
-                "yes" if percentile(v, 0.95) < TARGET_P95 else "**no**",
+                *figures(v, "p50", "p95", "p99", "max"),
+                "yes" if summary(v)["p95"] < TARGET_P95 else "**no**",
             )
             for endpoint, v in rows
         ],

@@ -7,6 +7,7 @@ import asyncio
 import logging
 import threading
 from collections.abc import Callable, Mapping
+from contextlib import nullcontext
 from typing import TypeVar
 
 import anyio.to_thread
@@ -128,13 +129,11 @@ class Services:
         thread. Everything `work` wrote is committed before this returns (acknowledged =
         durable). `exclusive`: the name of a row lock `work` takes; writes that take the same
         one wait for one another in the event loop, not in pool threads."""
-        if self.write_gate is not None:
-            async with self.write_gate:
-                return await self._in_thread(self.sessions, work)
-        if exclusive is not None:
-            async with self.exclusive.hold(exclusive):
-                return await self._in_thread(self.sessions, work)
-        return await self._in_thread(self.sessions, work)
+        gate = self.write_gate or (
+            self.exclusive.hold(exclusive) if exclusive is not None else nullcontext()
+        )
+        async with gate:
+            return await self._in_thread(self.sessions, work)
 
     async def read(self, work: Callable[[Session], T]) -> T:
         """As `write`, for requests that only read (on SQLite: a snapshot, no write lock)."""
