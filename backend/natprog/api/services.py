@@ -199,9 +199,11 @@ class Services:
         """Keep this process's jobs alive in the database, and (in the leader) fail the jobs
         of processes that have stopped, so their participants can search again."""
         while not self._stop.wait(job_holders.HEARTBEAT):
-            try:
-                with self.sessions() as db:
-                    job_holders.beat(db, self.runner.holder, self.runner.active())
+            try:  # one unit per beat: a single update of this process's jobs
+                jobs = self.runner.active()
+                run(
+                    self.sessions, partial(job_holders.beat, owner=self.runner.holder, job_ids=jobs)
+                )
             except Exception:  # e.g. Redis down: its queued jobs then end as lost
                 log.exception("job heartbeat failed")
             if not self.leader.held():

@@ -221,8 +221,10 @@ def test_cancels_of_a_queued_search_racing_a_workers_claim(
             job_id = queued_row(database_url, session_id)
 
             def claim(job_id: str = job_id) -> bool:
-                with session_factory(engine)() as db:
-                    return job_holders.claim(db, job_id, "rq:test-worker")
+                return run(
+                    session_factory(engine),
+                    lambda db: job_holders.claim(db, job_id, "rq:test-worker"),
+                )
 
             def cancel(job_id: str = job_id):
                 return p.post(f"/api/session/jobs/{job_id}/cancel")

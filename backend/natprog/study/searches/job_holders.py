@@ -70,16 +70,15 @@ def _rowcount(result: Result[Any]) -> int:
 
 
 def beat(db: Session, owner: str, job_ids: Iterable[str] | None = None) -> int:
-    """Refresh the heartbeat of `owner`'s unfinished jobs (only `job_ids`, if given)."""
+    """Refresh the heartbeat of `owner`'s unfinished jobs (only `job_ids`, if given); how
+    many it refreshed. In the caller's unit of work: a beat counts once it is committed."""
     query = update(PlannerJob).where(PlannerJob.owner == owner, PlannerJob.status.in_(ACTIVE_JOB))
     if job_ids is not None:
         ids = list(job_ids)
         if not ids:
             return 0
         query = query.where(PlannerJob.id.in_(ids))
-    n = _rowcount(db.execute(query.values(heartbeat_at=utcnow())))
-    db.commit()
-    return n
+    return _rowcount(db.execute(query.values(heartbeat_at=utcnow())))
 
 
 def claim(db: Session, job_id: str, owner: str) -> bool:
@@ -87,7 +86,9 @@ def claim(db: Session, job_id: str, owner: str) -> bool:
 
     False if it is no longer queued (cancelled, failed as lost, or taken by another worker:
     exactly one claim wins, by the conditional update). A job whose cancel was asked for
-    while it waited is finished as cancelled here instead of being run.
+    while it waited is finished as cancelled here instead of being run. In the caller's unit
+    of work, which must commit before the search is handed over (`queue_worker.Runtime.run`):
+    until then the job is not this worker's.
     """
     now = utcnow()
     won = _rowcount(
@@ -101,19 +102,17 @@ def claim(db: Session, job_id: str, owner: str) -> bool:
             .values(status=JobStatus.RUNNING, owner=owner, heartbeat_at=now, started_at=now)
         )
     )
-    db.commit()
-    if not won:
+    if not won:  # the update wrote nothing: the same transaction may end the job instead
         job = db.get(PlannerJob, job_id)
         if job is not None and job.status == JobStatus.QUEUED and job.cancel_requested:
             record_final(db, job, JobStatus.CANCELLED)
-            db.commit()  # a claim commits as it goes (heartbeats and claims are not yet units)
     return bool(won)
 
 
 def keep_alive(db: Session, job_id: str) -> bool:
     """An RQ worker's heartbeat on the job it runs (from its heartbeat thread, which knows the
     job but not the owner name the job was claimed under). False once the job is finished: a
-    job failed as lost is never brought back."""
+    job failed as lost is never brought back. In the caller's unit of work."""
     n = _rowcount(
         db.execute(
             update(PlannerJob)
@@ -121,7 +120,6 @@ def keep_alive(db: Session, job_id: str) -> bool:
             .values(heartbeat_at=utcnow())
         )
     )
-    db.commit()
     return bool(n)
 
 
@@ -134,7 +132,6 @@ def check(db: Session, job_id: str, owner: str) -> bool | None:
             PlannerJob.id == job_id
         )
     ).one_or_none()
-    db.rollback()
     if row is None or row.owner != owner or row.status not in ACTIVE_JOB:
         return None
     return bool(row.cancel_requested)

@@ -36,6 +36,7 @@ import secrets
 import socket
 import threading
 import time
+from functools import partial
 from typing import Any
 
 from redis import Redis
@@ -110,19 +111,22 @@ class _Beat:
                         break
                 job_id, owner = job
                 beats += 1
+                due = beats % checks_every == 0
                 try:
-                    with self._factory() as db:
-                        job_holders.keep_alive(db, job_id)
-                        state = (
-                            job_holders.check(db, job_id, owner)
-                            if beats % checks_every == 0
-                            else False
-                        )
+                    look = partial(_beat_and_look, job_id=job_id, owner=owner, look=due)
+                    state = unit_of_work.run(self._factory, look)
                     if state is None or state:
                         # Cancelled (recorded), or no longer ours (only stopped).
                         self._runtime.cancel(job_id, record=state is not None)
                 except Exception:
                     log.exception("heartbeat of job %s failed", job_id)
+
+
+def _beat_and_look(db: Session, job_id: str, owner: str, look: bool) -> bool | None:
+    """One beat of the running job and, when `look`, the look at it (`job_holders.check`):
+    one short transaction, since the look needs nothing of the beat to be durable first."""
+    job_holders.keep_alive(db, job_id)
+    return job_holders.check(db, job_id, owner) if look else False
 
 
 class Runtime:
@@ -193,9 +197,11 @@ class Runtime:
         w = self.searcher.child()
         # The holder names the search process's pid (what a test or an operator would kill).
         owner = f"rq:{self.name[:12]}:{socket.gethostname()}:{w.pid}:{secrets.token_hex(3)}"
-        with self._factory() as db:
-            if not job_holders.claim(db, job_id, owner):
-                return "not run: no longer queued"
+        # The claim is a unit of its own, committed before the hand-over: from then on the
+        # job is this worker's (another worker's claim fails, the sweep sees its heartbeat).
+        claimed = unit_of_work.run(self._factory, lambda db: job_holders.claim(db, job_id, owner))
+        if not claimed:
+            return "not run: no longer queued"
         with self._lock:
             w.cancelled.clear()  # before the hand-over: a cancel from now on is kept
             self._current = (job_id, w)
