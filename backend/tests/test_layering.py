@@ -87,6 +87,7 @@ STUDY_RULES: dict[str, tuple[tuple[str, ...], str]] = {
             "money",
             "prolific_formats",
             "public_url",
+            "view_model",
         )
     },
 }

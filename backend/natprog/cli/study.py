@@ -334,7 +334,8 @@ def status_command(experiment_id: IdArg, as_json: JsonOpt = False) -> None:
     from natprog.study.experiments import lifecycle
 
     with database(read_only=True) as db:
-        grid = lifecycle.status_grid(db, lifecycle.get(db, experiment_id))
+        # As the API answers it (GET …/grid), so that --json prints the same.
+        grid = lifecycle.status_grid(db, lifecycle.get(db, experiment_id)).model_dump(mode="json")
     if as_json:
         print_json(grid)
         return

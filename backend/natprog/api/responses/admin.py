@@ -9,128 +9,34 @@ from pydantic import Field
 
 from natprog.api.responses.common import ResponseModel
 from natprog.states import Condition, ExperimentStatus, Phase, SessionStatus, SlotStatus
-from natprog.study.config import ExperimentConfig
 from natprog.study.experiments.slots import RepairInfo, SlotInfo
 
-
-class ExperimentInfo(ResponseModel):
-    id: str
-    name: str
-    status: ExperimentStatus
-    created_at: datetime
-    config: ExperimentConfig
+# The experiment, its grid and its results are the domain's own views (pattern: one field
+# list, built where the values are): re-exported here with the API's other answers.
+from natprog.study.experiments.views import ExperimentInfo as ExperimentInfo
+from natprog.study.experiments.views import Grid as Grid
+from natprog.study.experiments.views import Results as Results
+from natprog.study.prolific_formats import participant_url
 
 
 class ExperimentView(ExperimentInfo):
     participant_url: str = Field(description="The study link to give Prolific.")
     admin_url: str
 
+    @classmethod
+    def of(cls, info: ExperimentInfo, base: str) -> ExperimentView:
+        """The experiment with its links on `base` (NATPROG_PUBLIC_URL, or the address this
+        server is served on): the view is the domain's, every field of it, plus the links."""
+        return cls(
+            **dict(info),
+            participant_url=participant_url(base, info.id),
+            admin_url=f"{base}/admin/experiments/{info.id}",
+        )
+
 
 class Launched(ResponseModel):
     batches: list[int] = Field(description="Indices of the batches added.")
     status: ExperimentStatus
-
-
-class SlotCounts(ResponseModel):
-    open: int
-    leased: int
-    completed: int
-
-
-class GridSlot(ResponseModel):
-    id: int
-    generation: int
-    status: SlotStatus
-    session_id: int | None
-    abandoned: int = Field(description="How many sessions in this slot were abandoned.")
-
-
-class GridChain(ResponseModel):
-    id: int
-    batch: int
-    condition: Condition
-    rehearsal: bool = Field(description="A rehearsal (natprog rehearse) filled generations of it.")
-    piloted: bool = Field(
-        default=False, description="The experimenter piloted it: a pilot session played it."
-    )
-    slots: list[GridSlot]
-
-
-class ActiveParticipant(ResponseModel):
-    session_id: int
-    prolific_pid: str
-    chain_id: int
-    generation: int
-    condition: Condition
-    phase: Phase
-    built: int
-    seconds_left: float | None
-    last_seen_seconds: float
-
-
-class Grid(ResponseModel):
-    """Chains × generations with slot states, and who is active now."""
-
-    experiment: ExperimentInfo
-    counts: SlotCounts
-    chains: list[GridChain]
-    active: list[ActiveParticipant]
-
-
-class ResultSession(ResponseModel):
-    session_id: int
-    condition: Condition
-    chain: str
-    generation: int
-    items_built: int
-    submissions: int
-    library_size: int
-
-
-class SummaryRow(ResponseModel):
-    """Mean goals built with a bootstrap CI, by condition (and generation)."""
-
-    condition: Condition
-    n: int
-    mean: float | None
-    ci_low: float | None
-    ci_high: float | None
-
-
-class GenerationRow(SummaryRow):
-    generation: int
-
-
-class CoefRow(ResponseModel):
-    term: str
-    model: str
-    estimate: float | None
-    ci_low: float | None
-    ci_high: float | None
-    p: float | None
-    n: int | None = Field(default=None, description="Sessions the estimate rests on.")
-    n_chains: int | None = Field(default=None, description="Chains those sessions are in.")
-
-
-class TrendRow(CoefRow):
-    condition: Condition
-
-
-class EffortRow(CoefRow):
-    effort: str
-
-
-class Results(ResponseModel):
-    """The paper's analyses on the sessions completed so far."""
-
-    n_sessions: int
-    sessions: list[ResultSession]
-    by_condition: list[SummaryRow]
-    by_generation: list[GenerationRow]
-    trends: list[TrendRow]
-    effort: list[EffortRow]
-    trends_error: str | None = Field(default=None, description="Why trends are missing.")
-    effort_error: str | None = Field(default=None, description="Why effort rows are missing.")
 
 
 class SlotView(ResponseModel):
@@ -217,6 +123,12 @@ class ConfigUpdated(ResponseModel):
     name: str
     status: str
     config: dict[str, Any]
+
+    @classmethod
+    def of(cls, info: ExperimentInfo) -> ConfigUpdated:
+        """The config as stored: plain JSON (this answer's schema never named its fields)."""
+        config = info.config.model_dump(mode="json")
+        return cls(id=info.id, name=info.name, status=info.status, config=config)
 
 
 class ParticipantLink(ResponseModel):

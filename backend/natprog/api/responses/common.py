@@ -7,19 +7,10 @@ from typing import Any
 
 from fastapi import Security
 from fastapi.security import APIKeyHeader, HTTPBearer
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
-RESPONSE_CONFIG = ConfigDict(json_schema_serialization_defaults_required=True)
-"""For every model the server sends: a field with a default is still always in the answer
-(pydantic serialises it), so the response schema lists it as required and the generated
-TypeScript type is not optional there. Request schemas are unaffected (FastAPI builds input
-and output schemas apart): a client may still leave a defaulted field out of a request."""
-
-
-class ResponseModel(BaseModel):
-    """The base of every response model (see RESPONSE_CONFIG)."""
-
-    model_config = RESPONSE_CONFIG
+# The base lives below `api` so that the domain can build its views as response models.
+from natprog.study.view_model import ResponseModel
 
 
 class ErrorBody(BaseModel):

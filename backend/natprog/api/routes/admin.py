@@ -3,7 +3,7 @@ their pilots, participant link and chain repairs."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Literal
 
 from fastapi import APIRouter, BackgroundTasks, Depends, Query, Request, Response
 from sqlalchemy import select
@@ -12,6 +12,8 @@ from sqlalchemy.orm import Session
 from natprog.api.deps import ServicesDep, require_admin
 from natprog.api.responses.admin import (
     ConfigUpdated,
+    EventView,
+    Exclusion,
     ExperimentInfo,
     ExperimentView,
     Grid,
@@ -20,6 +22,7 @@ from natprog.api.responses.admin import (
     PilotLink,
     RepairPlan,
     Results,
+    SessionBrief,
     SessionEvents,
     SlotView,
 )
@@ -47,13 +50,9 @@ class PilotBody(Body):
     condition: Condition | None = None
 
 
-def _links(services: ServicesDep, experiment_id: str, request: Request) -> dict[str, str]:
-    """NATPROG_PUBLIC_URL's links, or else the address this server is served on."""
-    base, _, _ = public_base(services.settings, request)
-    return {
-        "participant_url": participant_url(base, experiment_id),
-        "admin_url": f"{base}/admin/experiments/{experiment_id}",
-    }
+def _base(services: ServicesDep, request: Request) -> str:
+    """NATPROG_PUBLIC_URL, or else the address this server is served on: the links' base."""
+    return public_base(services.settings, request)[0]
 
 
 @router.post(
@@ -61,18 +60,19 @@ def _links(services: ServicesDep, experiment_id: str, request: Request) -> dict[
 )
 async def create_experiment(
     config: ExperimentConfig, services: ServicesDep, request: Request
-) -> dict[str, Any]:
+) -> ExperimentView:
     made = await services.write(lambda db: lifecycle.summary(lifecycle.create(db, config)))
-    return {**made, **_links(services, made["id"], request)}
+    return ExperimentView.of(made, _base(services, request))
 
 
 @router.get("/experiments", response_model=list[ExperimentView], responses=errors(401, 422))
-async def list_experiments(services: ServicesDep, request: Request) -> list[dict[str, Any]]:
-    def work(db: Session) -> list[dict[str, Any]]:
+async def list_experiments(services: ServicesDep, request: Request) -> list[ExperimentView]:
+    def work(db: Session) -> list[ExperimentInfo]:
         rows = db.scalars(select(Experiment).order_by(Experiment.created_at.desc())).all()
         return [lifecycle.summary(e) for e in rows]
 
-    return [{**e, **_links(services, e["id"], request)} for e in await services.read(work)]
+    base = _base(services, request)
+    return [ExperimentView.of(e, base) for e in await services.read(work)]
 
 
 @router.get(
@@ -80,9 +80,9 @@ async def list_experiments(services: ServicesDep, request: Request) -> list[dict
 )
 async def get_experiment(
     experiment_id: str, services: ServicesDep, request: Request
-) -> dict[str, Any]:
+) -> ExperimentView:
     found = await services.read(lambda db: lifecycle.summary(lifecycle.get(db, experiment_id)))
-    return {**found, **_links(services, experiment_id, request)}
+    return ExperimentView.of(found, _base(services, request))
 
 
 @router.post(
@@ -92,14 +92,14 @@ async def get_experiment(
 )
 async def launch(
     experiment_id: str, body: LaunchBody, services: ServicesDep, tasks: BackgroundTasks
-) -> dict[str, Any]:
-    def work(db: Session) -> dict[str, Any]:
+) -> Launched:
+    def work(db: Session) -> Launched:
         experiment = lifecycle.get(db, experiment_id)
         require_runnable(services, experiment)
         batches = lifecycle.launch(
             db, experiment, body.batches, body.conditions, live=body.live is not False
         )
-        return {"batches": [b.index for b in batches], "status": experiment.status}
+        return Launched(batches=[b.index for b in batches], status=experiment.status)
 
     launched = await services.write(work)
     if services.settings.prolific_enabled:
@@ -114,8 +114,8 @@ async def launch(
     response_model=ExperimentInfo,
     responses=errors(401, 404, 409, 422),
 )
-async def set_status(experiment_id: str, body: StatusBody, services: ServicesDep) -> dict[str, Any]:
-    def work(db: Session) -> dict[str, Any]:
+async def set_status(experiment_id: str, body: StatusBody, services: ServicesDep) -> ExperimentInfo:
+    def work(db: Session) -> ExperimentInfo:
         experiment = lifecycle.get(db, experiment_id)
         if body.status == ExperimentStatus.LIVE:
             require_runnable(services, experiment)
@@ -141,7 +141,7 @@ def require_runnable(services: ServicesDep, experiment: Experiment) -> None:
 @router.get(
     "/experiments/{experiment_id}/grid", response_model=Grid, responses=errors(401, 404, 422)
 )
-async def grid(experiment_id: str, services: ServicesDep) -> dict[str, Any]:
+async def grid(experiment_id: str, services: ServicesDep) -> Grid:
     return await services.read(
         lambda db: lifecycle.status_grid(db, lifecycle.get(db, experiment_id))
     )
@@ -156,8 +156,8 @@ async def get_results(
     experiment_id: str,
     services: ServicesDep,
     include_pilot: bool = Query(False, description="Count pilot (preview) sessions too."),
-) -> dict[str, Any]:
-    def work(db: Session) -> dict[str, Any]:
+) -> Results:
+    def work(db: Session) -> Results:
         # Imported here: the analysis stack (pandas, statsmodels, matplotlib) is ~170 MB that
         # the API process should only pay for when someone looks at results.
         from natprog.study.experiments.results import results
@@ -185,11 +185,11 @@ async def reopen_slot(slot_id: int, services: ServicesDep) -> SlotView:
     response_model=SessionEvents,
     responses=errors(401, 404, 422),
 )
-async def session_events(session_id: int, services: ServicesDep) -> dict[str, Any]:
+async def session_events(session_id: int, services: ServicesDep) -> SessionEvents:
     return await services.read(lambda db: _session_events(db, session_id))
 
 
-def _exclusion(db: Session, session: StudySession) -> dict[str, Any] | None:
+def _exclusion(db: Session, session: StudySession) -> Exclusion | None:
     """The session's exclusion (natprog.prolific.review.exclude keeps it on the Prolific
     submission row), so that the console shows it, and whether it can still be undone."""
     participant = db.get(Participant, session.participant_id)
@@ -198,36 +198,38 @@ def _exclusion(db: Session, session: StudySession) -> dict[str, Any] | None:
     row = db.get(ProlificSubmission, participant.prolific_session_id)
     if row is None or not row.excluded:
         return None
-    return {"action": row.exclusion_action or "return", "sent": row.exclusion_done_at is not None}
+    # review.exclude stores one of the two; no action stored is a return, as it was asked.
+    action: Literal["reject", "return"] = "reject" if row.exclusion_action == "reject" else "return"
+    return Exclusion(action=action, sent=row.exclusion_done_at is not None)
 
 
-def _session_events(db: Session, session_id: int) -> dict[str, Any]:
+def _session_events(db: Session, session_id: int) -> SessionEvents:
     session = db.get(StudySession, session_id)
     if session is None:
         raise NotFound(f"no session {session_id}")
     rows = db.scalars(select(Event).where(Event.session_id == session_id).order_by(Event.id)).all()
-    return {
-        "session": {
-            "id": session.id,
-            "status": session.status,
-            "phase": session.phase,
-            "condition": session.condition,
-            "generation": session.generation,
-            "built": session.built,
-            "submissions": session.submissions,
-            "exclusion": _exclusion(db, session),
-        },
-        "events": [
-            {
-                "id": e.id,
-                "kind": e.kind,
-                "payload": e.payload,
-                "server_time": e.server_time.isoformat(),
-                "session_time": e.session_time,
-            }
+    return SessionEvents(
+        session=SessionBrief(
+            id=session.id,
+            status=session.status,
+            phase=session.phase,
+            condition=session.condition,
+            generation=session.generation,
+            built=session.built,
+            submissions=session.submissions,
+            exclusion=_exclusion(db, session),
+        ),
+        events=[
+            EventView(
+                id=e.id,
+                kind=e.kind,
+                payload=e.payload,
+                server_time=e.server_time,
+                session_time=e.session_time,
+            )
             for e in rows
         ],
-    }
+    )
 
 
 @router.get(
@@ -293,22 +295,22 @@ async def bonus(
 )
 async def start_pilot(
     experiment_id: str, body: PilotBody, services: ServicesDep, request: Request
-) -> dict[str, Any]:
+) -> PilotLink:
     """A preview link that walks the whole participant flow without taking a slot."""
+    base = _base(services, request)
 
-    def work(db: Session) -> dict[str, Any]:
-        made = pilot.start(db, lifecycle.get(db, experiment_id), body.condition)
-        return {
-            "session_id": made.session.id,
-            "token": made.session.token,
-            "condition": made.session.condition,
-            "generation": made.session.generation,
-            "chain_id": made.session.chain_id,
-        }
+    def work(db: Session) -> PilotLink:
+        made = pilot.start(db, lifecycle.get(db, experiment_id), body.condition).session
+        return PilotLink(
+            session_id=made.id,
+            token=made.token,
+            url=f"{base}/study/{experiment_id}?pilot={made.token}",
+            condition=made.condition,
+            generation=made.generation,
+            chain_id=made.chain_id,
+        )
 
-    made = await services.write(work)
-    base, _, _ = public_base(services.settings, request)
-    return {**made, "url": f"{base}/study/{experiment_id}?pilot={made['token']}"}
+    return await services.write(work)
 
 
 @router.put(
@@ -318,13 +320,14 @@ async def start_pilot(
 )
 async def update_config(
     experiment_id: str, config: ExperimentConfig, services: ServicesDep
-) -> dict[str, Any]:
+) -> ConfigUpdated:
     """Edit a draft's config (texts, questions, comprehension check, codes, deadlines)."""
-    return await services.write(
+    updated = await services.write(
         lambda db: lifecycle.summary(
             lifecycle.update_config(db, lifecycle.get(db, experiment_id), config)
         )
     )
+    return ConfigUpdated.of(updated)
 
 
 @router.get("/slots/{slot_id}/repair", response_model=RepairPlan, responses=errors(401, 404, 422))
@@ -338,12 +341,12 @@ async def repair_plan(slot_id: int, services: ServicesDep) -> RepairPlan:
     response_model=ParticipantLink,
     responses=errors(401, 404, 422),
 )
-async def link(experiment_id: str, services: ServicesDep, request: Request) -> dict[str, Any]:
+async def link(experiment_id: str, services: ServicesDep, request: Request) -> ParticipantLink:
     await services.read(lambda db: lifecycle.get(db, experiment_id))
     base, source, warning = public_base(services.settings, request)
-    return {
-        "participant_url": participant_url(base, experiment_id),
-        "base_url": base,
-        "source": source,
-        "warning": warning,
-    }
+    return ParticipantLink(
+        participant_url=participant_url(base, experiment_id),
+        base_url=base,
+        source=source,
+        warning=warning,
+    )

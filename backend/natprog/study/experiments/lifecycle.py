@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import secrets
+from collections import Counter
 from collections.abc import Sequence
-from typing import Any
 
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
@@ -16,6 +16,14 @@ from natprog.study import events
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict, Invalid, NotFound
 from natprog.study.experiments import rehearsal
+from natprog.study.experiments.views import (
+    ActiveParticipant,
+    ExperimentInfo,
+    Grid,
+    GridChain,
+    GridSlot,
+    SlotCounts,
+)
 
 # What the chains and slots of a batch were made from.
 CHAIN_FIELDS = ("conditions", "generations", "base_seed", "r", "goals_per_generation")
@@ -155,7 +163,7 @@ def set_status(db: Session, experiment: Experiment, status: str | ExperimentStat
     return experiment
 
 
-def status_grid(db: Session, experiment: Experiment) -> dict[str, Any]:
+def status_grid(db: Session, experiment: Experiment) -> Grid:
     """Chains × generations with slot states, and who is active now."""
     chains = db.scalars(
         select(Chain).where(Chain.experiment_id == experiment.id).order_by(Chain.batch_id, Chain.id)
@@ -185,56 +193,58 @@ def status_grid(db: Session, experiment: Experiment) -> dict[str, Any]:
         )
     )
     now = utcnow()
-    counts = {s.value: 0 for s in SlotStatus}
-    for slot in slots:
-        counts[slot.status] += 1
-    return {
-        "experiment": summary(experiment),
-        "counts": counts,
-        "chains": [
-            {
-                "id": c.id,
-                "batch": batch_index[c.batch_id],
-                "condition": c.condition,
-                "rehearsal": c.rehearsal,
-                "piloted": c.id in piloted,
-                "slots": [
-                    {
-                        "id": s.id,
-                        "generation": s.generation,
-                        "status": s.status,
-                        "session_id": s.session_id,
-                        "abandoned": s.abandoned_count,
-                    }
+    counts = Counter(slot.status for slot in slots)
+    return Grid(
+        experiment=summary(experiment),
+        counts=SlotCounts(
+            open=counts[SlotStatus.OPEN],
+            leased=counts[SlotStatus.LEASED],
+            completed=counts[SlotStatus.COMPLETED],
+        ),
+        chains=[
+            GridChain(
+                id=c.id,
+                batch=batch_index[c.batch_id],
+                condition=c.condition,
+                rehearsal=c.rehearsal,
+                piloted=c.id in piloted,
+                slots=[
+                    GridSlot(
+                        id=s.id,
+                        generation=s.generation,
+                        status=s.status,
+                        session_id=s.session_id,
+                        abandoned=s.abandoned_count,
+                    )
                     for s in sorted(by_chain.get(c.id, []), key=lambda s: s.generation)
                 ],
-            }
+            )
             for c in chains
         ],
-        "active": [
-            {
-                "session_id": s.id,
-                "prolific_pid": pid,
-                "chain_id": s.chain_id,
-                "generation": s.generation,
-                "condition": s.condition,
-                "phase": s.phase,
-                "built": len(s.built),
-                "seconds_left": None
+        active=[
+            ActiveParticipant(
+                session_id=s.id,
+                prolific_pid=pid,
+                chain_id=s.chain_id,
+                generation=s.generation,
+                condition=s.condition,
+                phase=s.phase,
+                built=len(s.built),
+                seconds_left=None
                 if s.task_ends_at is None
                 else max(0.0, round((s.task_ends_at - now).total_seconds(), 1)),
-                "last_seen_seconds": round((now - s.last_seen_at).total_seconds(), 1),
-            }
+                last_seen_seconds=round((now - s.last_seen_at).total_seconds(), 1),
+            )
             for s, pid in active
         ],
-    }
+    )
 
 
-def summary(experiment: Experiment) -> dict[str, Any]:
-    return {
-        "id": experiment.id,
-        "name": experiment.name,
-        "status": experiment.status,
-        "created_at": experiment.created_at.isoformat(),
-        "config": experiment.config,
-    }
+def summary(experiment: Experiment) -> ExperimentInfo:
+    return ExperimentInfo(
+        id=experiment.id,
+        name=experiment.name,
+        status=experiment.status,
+        created_at=experiment.created_at,
+        config=config_of(experiment),
+    )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import pandas as pd
@@ -14,6 +14,14 @@ from sqlalchemy.orm import Session
 from natprog.analysis import effort_effects, generation_trends, summarise
 from natprog.db.models import LibraryEntry, StudySession
 from natprog.states import LibraryStatus, SessionStatus
+from natprog.study.experiments.views import (
+    EffortRow,
+    GenerationRow,
+    Results,
+    ResultSession,
+    SummaryRow,
+    TrendRow,
+)
 from natprog.systems import entry_key
 
 # Below these a regression is not shown: with fewer completed sessions (or generations)
@@ -139,32 +147,53 @@ def tidy_export(data: pd.DataFrame) -> pd.DataFrame:
     return tidy
 
 
-def results(db: Session, experiment_id: str, include_pilot: bool = False) -> dict[str, Any]:
+def results(db: Session, experiment_id: str, include_pilot: bool = False) -> Results:
+    """The paper's analyses on the completed sessions. The rows come from the analysis
+    package's data frames, whose columns are not typed: each is validated into its row model
+    (columns the answer does not show are left out)."""
     data = sessions_table(db, experiment_id, include_pilot)
-    out: dict[str, Any] = {"n_sessions": len(data), "sessions": _records(data)}
-    if data.empty:
-        why = shortfall(data)
-        return {
-            **out,
-            "by_condition": [],
-            "by_generation": [],
-            "trends": [],
-            "effort": [],
-            "trends_error": why,
-            "effort_error": why,
-        }
-    out["by_condition"] = _records(summarise(data, ["condition"]))
-    out["by_generation"] = _records(summarise(data, ["condition", "generation"]))
+    sessions = [ResultSession.model_validate(r) for r in _records(data)]
     why = shortfall(data)
-    for key, fn in (("trends", generation_trends), ("effort", effort_effects)):
-        if why is not None:
-            out[key], out[f"{key}_error"] = [], why
-            continue
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # degenerate fits warn
-                out[key] = _with_n(_records(fn(data)), data, key)
-        except Exception as err:
-            out[key] = []
-            out[f"{key}_error"] = f"the model could not be fitted ({type(err).__name__})"
-    return out
+    if data.empty:
+        return Results(
+            n_sessions=0,
+            sessions=sessions,
+            by_condition=[],
+            by_generation=[],
+            trends=[],
+            effort=[],
+            trends_error=why,
+            effort_error=why,
+        )
+    trends, trends_error = _fitted(data, generation_trends, "trends", why)
+    effort, effort_error = _fitted(data, effort_effects, "effort", why)
+    return Results(
+        n_sessions=len(data),
+        sessions=sessions,
+        by_condition=[
+            SummaryRow.model_validate(r) for r in _records(summarise(data, ["condition"]))
+        ],
+        by_generation=[
+            GenerationRow.model_validate(r)
+            for r in _records(summarise(data, ["condition", "generation"]))
+        ],
+        trends=[TrendRow.model_validate(r) for r in trends],
+        effort=[EffortRow.model_validate(r) for r in effort],
+        trends_error=trends_error,
+        effort_error=effort_error,
+    )
+
+
+def _fitted(
+    data: pd.DataFrame, fit: Callable[[pd.DataFrame], pd.DataFrame], key: str, why: str | None
+) -> tuple[list[dict[str, Any]], str | None]:
+    """A regression's rows with their n, or none and why: too little data (`why`), or the
+    model could not be fitted."""
+    if why is not None:
+        return [], why
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # degenerate fits warn
+            return _with_n(_records(fit(data)), data, key), None
+    except Exception as err:
+        return [], f"the model could not be fitted ({type(err).__name__})"
