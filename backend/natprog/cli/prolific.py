@@ -50,7 +50,7 @@ def _status(db: Session, experiment_id: str) -> dict[str, Any]:
     from natprog.prolific import views
     from natprog.settings import get_settings
 
-    return views.status(db, get_settings(), experiment_id)
+    return views.status(db, get_settings(), experiment_id).model_dump()
 
 
 def _show_status(data: dict[str, Any]) -> None:
@@ -160,7 +160,7 @@ def sync_command(experiment_id: IdArg, as_json: JsonOpt = False) -> None:
     from natprog.prolific import sync, views
 
     with prolific() as (db, client):
-        data = views.sync_result(sync.sync(db, client, experiment_id))
+        data = views.sync_result(sync.sync(db, client, experiment_id)).model_dump()
     if as_json:
         print_json(data)
         return
@@ -280,7 +280,9 @@ def pay_command(
     if paid_flag is not None:
         raise ValueError("--paid/--not-paid go with --reconcile BULK")
     with prolific() as (db, client):
-        preview = views.pay_report(payments.preview(db, client, experiment_id, currency, _actor()))
+        preview = views.pay_report(
+            payments.preview(db, client, experiment_id, currency, _actor())
+        ).model_dump()
         if not as_json or dry_run:
             _show_pay(preview, currency, as_json)
         if preview["unsettled"]:
@@ -289,7 +291,9 @@ def pay_command(
             return
         if not yes and not as_json:
             typer.confirm(f"Pay {_money(preview['total'], currency)} now?", abort=True)
-        paid = views.pay_report(payments.pay(db, client, experiment_id, currency, _actor()))
+        paid = views.pay_report(
+            payments.pay(db, client, experiment_id, currency, _actor())
+        ).model_dump()
     if as_json:
         print_json(paid)
         return

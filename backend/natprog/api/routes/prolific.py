@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from fastapi import APIRouter, BackgroundTasks, Depends, Header, Request
 from pydantic import BaseModel, ConfigDict, Field
@@ -65,47 +65,45 @@ CONSOLE = "console (admin token)"
 
 
 @admin.get("/prolific/pricing", response_model=ProlificPricing)
-def prolific_pricing(services: ServicesDep) -> dict[str, Any]:
+def prolific_pricing(services: ServicesDep) -> ProlificPricing:
     """Prolific's minimums in the server's currency: the New experiment form shows the hourly
     rate against them as the experimenter types, before there is an experiment to ask about."""
     currency = services.settings.prolific_currency
-    return {
-        "currency": currency,
-        "minimum_hourly": pricing.MIN_HOURLY[currency],
-        "minimum_screen_out": pricing.MIN_SCREEN_OUT[currency],
-    }
+    return ProlificPricing(
+        currency=currency,
+        minimum_hourly=pricing.MIN_HOURLY[currency],
+        minimum_screen_out=pricing.MIN_SCREEN_OUT[currency],
+    )
 
 
 @admin.get("/experiments/{experiment_id}/prolific", response_model=ProlificStatus)
-async def prolific_status(experiment_id: str, services: ServicesDep) -> dict[str, Any]:
+async def prolific_status(experiment_id: str, services: ServicesDep) -> ProlificStatus:
     return await services.read(lambda db: views.status(db, services.settings, experiment_id))
 
 
 @admin.post("/experiments/{experiment_id}/prolific/publish", response_model=ProlificStatus)
 def prolific_publish(
     experiment_id: str, body: PublishBody, db: DbDep, services: ServicesDep
-) -> dict[str, Any]:
+) -> ProlificStatus:
     with client_for(services.settings) as client:
         publish.publish(db, client, services.settings, experiment_id, body.draft, CONSOLE)
     return views.status(db, services.settings, experiment_id)
 
 
 @admin.post("/experiments/{experiment_id}/prolific/sync", response_model=SyncResult)
-def prolific_sync(experiment_id: str, db: DbDep, services: ServicesDep) -> dict[str, Any]:
+def prolific_sync(experiment_id: str, db: DbDep, services: ServicesDep) -> SyncResult:
     with client_for(services.settings) as client:
         return views.sync_result(sync.sync(db, client, experiment_id))
 
 
 @admin.post("/experiments/{experiment_id}/prolific/approve", response_model=Approved)
-def prolific_approve(experiment_id: str, db: DbDep, services: ServicesDep) -> dict[str, Any]:
+def prolific_approve(experiment_id: str, db: DbDep, services: ServicesDep) -> Approved:
     with client_for(services.settings) as client:
-        return {"approved": sync.approve(db, client, experiment_id, CONSOLE)}
+        return Approved(approved=sync.approve(db, client, experiment_id, CONSOLE))
 
 
 @admin.post("/experiments/{experiment_id}/prolific/pay", response_model=PayReport)
-def prolific_pay(
-    experiment_id: str, body: PayBody, db: DbDep, services: ServicesDep
-) -> dict[str, Any]:
+def prolific_pay(experiment_id: str, body: PayBody, db: DbDep, services: ServicesDep) -> PayReport:
     currency = services.settings.prolific_currency
     with client_for(services.settings) as client:
         run = payments.preview if body.dry_run else payments.pay
@@ -115,7 +113,7 @@ def prolific_pay(
 @admin.post("/experiments/{experiment_id}/prolific/pay/reconcile", response_model=PayReport)
 def prolific_reconcile(
     experiment_id: str, body: ReconcileBody, db: DbDep, services: ServicesDep
-) -> dict[str, Any]:
+) -> PayReport:
     """Settle a bulk whose payment is uncertain, after checking on Prolific; answers with
     what a dry run of `pay` shows now (no Prolific request is made)."""
     with step(db, "settle the bulk"):
@@ -127,7 +125,7 @@ def prolific_reconcile(
 @admin.post("/experiments/{experiment_id}/sessions/{session_id}/exclude", response_model=Excluded)
 def exclude_session(
     experiment_id: str, session_id: int, body: ExcludeBody, db: DbDep, services: ServicesDep
-) -> dict[str, Any]:
+) -> Excluded:
     """Exclude a session: never approved nor bonused, and rejected with the reason or asked
     to return, on Prolific, as soon as Prolific shows it awaiting review (now, if it does)."""
     with step(db, "exclude the session"):
@@ -145,7 +143,7 @@ def exclude_session(
     if body.excluded and services.settings.prolific_enabled and on_prolific:
         with client_for(services.settings) as client:
             review.approve(db, client, experiment_id, CONSOLE, ask=False)
-    return {"session_id": session_id, "excluded": body.excluded}
+    return Excluded(session_id=session_id, excluded=body.excluded)
 
 
 @hooks.post(publish.HOOK_PATH, response_model=HookResult, responses=errors(401, 422))
@@ -156,7 +154,7 @@ async def prolific_hook(
     signature: Annotated[str | None, Header(alias="X-Prolific-Request-Signature")] = None,
     timestamp: Annotated[str | None, Header(alias="X-Prolific-Request-Timestamp")] = None,
     event_id: Annotated[str | None, Header(alias="X-Event-ID")] = None,
-) -> dict[str, Any]:
+) -> HookResult:
     """Prolific's `submission.status.change` events: signature and timestamp checked (401
     outside NATPROG_PROLIFIC_WEBHOOK_WINDOW_SECONDS), each X-Event-ID applied once, only
     statuses that move a submission forward; a contradiction is checked with Prolific."""
@@ -179,4 +177,4 @@ async def prolific_hook(
             tasks.add_task(
                 places_after_change, services.settings, services.sessions, got.experiment_id
             )
-    return got.answer
+    return HookResult.model_validate(got.answer)  # webhook.receive answers a dict, for now
