@@ -6,6 +6,9 @@ from pydantic import Field
 
 from natprog.api.responses.common import ResponseModel
 
+# What removing a rehearsal deleted is the domain's own count (study/experiments/rehearsal.py).
+from natprog.study.experiments.views import RehearsalCleaned as RehearsalCleaned
+
 
 class RehearsalSeat(ResponseModel):
     """A simulated participant's place: a session in the next open slot, or why not."""
@@ -25,13 +28,3 @@ class RehearsalSeat(ResponseModel):
 
 class RehearsalStopped(ResponseModel):
     stopped: int = Field(description="Active rehearsal sessions abandoned (slots reopened).")
-
-
-class RehearsalCleaned(ResponseModel):
-    """What removing a draft's rehearsal deleted."""
-
-    sessions: int
-    participants: int
-    events: int
-    library_entries: int
-    planner_jobs: int

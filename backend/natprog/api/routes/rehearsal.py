@@ -6,8 +6,6 @@ through Prolific), then walk the participant API with their session tokens as a 
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter, Depends, Query
 from pydantic import Field
 from sqlalchemy.orm import Session
@@ -39,24 +37,24 @@ class SeatBody(Body):
     response_model=RehearsalSeat,
     responses=errors(401, 404, 409, 422),
 )
-async def take_seat(experiment_id: str, body: SeatBody, services: ServicesDep) -> dict[str, Any]:
+async def take_seat(experiment_id: str, body: SeatBody, services: ServicesDep) -> RehearsalSeat:
     """A rehearsal session leasing the next open slot of a draft (a pilot that takes it)."""
 
-    def work(db: Session) -> dict[str, Any]:
+    def work(db: Session) -> RehearsalSeat:
         seat = rehearsal.take_seat(db, experiment_id, body.conditions)
         if seat.session is None:
             wait = rehearsal.WAIT_SECONDS if seat.status == "wait" else None
-            return {"status": seat.status, "retry_after": wait}
+            return RehearsalSeat(status=seat.status, retry_after=wait)
         s = seat.session
-        return {
-            "status": seat.status,
-            "session_id": s.id,
-            "token": s.token,
-            "condition": s.condition,
-            "generation": s.generation,
-            "chain_id": s.chain_id,
-            "seed": s.seed,
-        }
+        return RehearsalSeat(
+            status=seat.status,
+            session_id=s.id,
+            token=s.token,
+            condition=s.condition,
+            generation=s.generation,
+            chain_id=s.chain_id,
+            seed=s.seed,
+        )
 
     return await services.write(work, locks=[ExperimentLock(experiment_id)])
 
@@ -70,11 +68,11 @@ async def stop(
     experiment_id: str,
     services: ServicesDep,
     session_id: int | None = Query(None, description="Only this session (default: all)."),
-) -> dict[str, Any]:
+) -> RehearsalStopped:
     """Abandon the rehearsal's active sessions: an interrupted rehearsal leaves no slot
     taken and no staged entry behind."""
     return await services.write(
-        lambda db: {"stopped": rehearsal.stop(db, experiment_id, session_id)}
+        lambda db: RehearsalStopped(stopped=rehearsal.stop(db, experiment_id, session_id))
     )
 
 
@@ -83,7 +81,7 @@ async def stop(
     response_model=RehearsalCleaned,
     responses=errors(401, 404, 409, 422),
 )
-async def clean(experiment_id: str, services: ServicesDep) -> dict[str, Any]:
+async def clean(experiment_id: str, services: ServicesDep) -> RehearsalCleaned:
     """Remove a draft's rehearsal whole (sessions, events, jobs, library entries); refused
     once the experiment has gone live."""
     return await services.write(

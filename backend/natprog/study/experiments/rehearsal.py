@@ -36,6 +36,7 @@ from natprog.study import events
 from natprog.study.config import CONDITIONS
 from natprog.study.errors import Conflict, Invalid, NotFound
 from natprog.study.experiments.assignment import ExperimentLock, ProlificIds, open_session
+from natprog.study.experiments.views import RehearsalCleaned
 from natprog.study.sessions import access, ending
 
 REHEARSAL_PREFIX = "REHEARSAL-"
@@ -173,7 +174,7 @@ def refuse_going_live(db: Session, experiment: Experiment) -> None:
         )
 
 
-def clean(db: Session, experiment_id: str) -> dict[str, int]:
+def clean(db: Session, experiment_id: str) -> RehearsalCleaned:
     """Remove a draft's rehearsal whole; the counts of what went. Refused once live.
 
     Events are otherwise never deleted; a rehearsal's are the exception because they record
@@ -201,19 +202,24 @@ def clean(db: Session, experiment_id: str) -> dict[str, int]:
             slot.status, slot.session_id = SlotStatus.OPEN, None
             slot.leased_at = slot.completed_at = None
         slot.abandoned_count = max(0, slot.abandoned_count - abandoned.get(slot.id, 0))
-    counts = {
-        "sessions": len(held),
-        "library_entries": _delete(db, LibraryEntry, LibraryEntry.session_id.in_(ids)),
-        "planner_jobs": _delete(db, PlannerJob, PlannerJob.session_id.in_(ids)),
-        "events": _delete(db, Event, Event.session_id.in_(ids)),
-    }
+    entries = _delete(db, LibraryEntry, LibraryEntry.session_id.in_(ids))
+    jobs = _delete(db, PlannerJob, PlannerJob.session_id.in_(ids))
+    logged = _delete(db, Event, Event.session_id.in_(ids))
     participants = select(StudySession.participant_id).where(StudySession.id.in_(ids))
     people = list(db.scalars(participants))
     db.execute(delete(StudySession).where(StudySession.id.in_(held)))
-    counts["participants"] = _delete(db, Participant, Participant.id.in_(people))
+    gone = RehearsalCleaned(
+        sessions=len(held),
+        participants=_delete(db, Participant, Participant.id.in_(people)),
+        events=logged,
+        library_entries=entries,
+        planner_jobs=jobs,
+    )
     db.execute(update(Chain).where(Chain.experiment_id == experiment_id).values(rehearsal=False))
-    events.log(db, experiment_id, "rehearsal_cleaned", dict(counts))
-    return counts
+    # The event's keys in the order it always had (exports show the payload as stored).
+    order = ("sessions", "library_entries", "planner_jobs", "events", "participants")
+    events.log(db, experiment_id, "rehearsal_cleaned", {k: getattr(gone, k) for k in order})
+    return gone
 
 
 def _delete(db: Session, model: type, where: Any) -> int:

@@ -121,3 +121,13 @@ class Results(ResponseModel):
     effort: list[EffortRow]
     trends_error: str | None = Field(default=None, description="Why trends are missing.")
     effort_error: str | None = Field(default=None, description="Why effort rows are missing.")
+
+
+class RehearsalCleaned(ResponseModel):
+    """What removing a draft's rehearsal deleted."""
+
+    sessions: int
+    participants: int
+    events: int
+    library_entries: int
+    planner_jobs: int
