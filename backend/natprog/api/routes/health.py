@@ -4,7 +4,7 @@ embedding model ready)."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from fastapi import APIRouter, Request, Response
 from pydantic import BaseModel, Field
@@ -12,7 +12,7 @@ from sqlalchemy import text
 
 from natprog.api.db_health import sqlite_problem
 from natprog.api.deps import ServicesDep
-from natprog.api.responses.health import Health
+from natprog.api.responses.health import Health, JobCounts
 
 router = APIRouter(tags=["health"])
 
@@ -34,7 +34,7 @@ def database_status(request: Request, services: ServicesDep) -> str:
     return request.app.state.database_state.problem() or "ok"
 
 
-def queue_status(stats: dict[str, Any]) -> str:
+def queue_status(stats: dict[str, Any]) -> Literal["local", "ok", "down"]:
     """`local` (the API's own pool), `ok` (the Redis queue answers) or `down` (it does not:
     searches cannot be queued). The runner's error text is for the log, not this public
     answer: it names the queue's address."""
@@ -50,21 +50,21 @@ def queue_status(stats: dict[str, Any]) -> str:
         503: {"model": Health, "description": "The database is failing or the queue is down."}
     },
 )
-def health(request: Request, response: Response, services: ServicesDep) -> dict[str, Any]:
+def health(request: Request, response: Response, services: ServicesDep) -> Health:
     database = database_status(request, services)
     stats = services.runner.stats()
     queue = queue_status(stats)
     healthy = database == "ok" and queue != "down"
     if not healthy:
         response.status_code = 503
-    return {
-        "status": "ok" if healthy else "degraded",
-        "database": database,
-        "queue": queue,
-        "dialect": services.engine.dialect.name,
-        "workers": len(stats.get("workers") or []),
-        "jobs": {"queued": stats.get("queued"), "running": stats.get("running")},
-    }
+    return Health(
+        status="ok" if healthy else "degraded",
+        database=database,
+        queue=queue,
+        dialect=services.engine.dialect.name,
+        workers=len(stats.get("workers") or []),
+        jobs=JobCounts(queued=stats.get("queued"), running=stats.get("running")),
+    )
 
 
 class Ready(BaseModel):
@@ -86,7 +86,7 @@ def embeddings_status(services: ServicesDep) -> str:
     response_model=Ready,
     responses={503: {"model": Ready, "description": "Not ready yet, or the database failing."}},
 )
-def ready(request: Request, response: Response, services: ServicesDep) -> dict[str, Any]:
+def ready(request: Request, response: Response, services: ServicesDep) -> Ready:
     """For a load balancer or a launch script: 200 once participants can be served in full
     (the database takes writes; the embedding model, when enabled, is loaded), else 503."""
     database = database_status(request, services)
@@ -94,4 +94,4 @@ def ready(request: Request, response: Response, services: ServicesDep) -> dict[s
     is_ready = database == "ok" and embeddings in ("ok", "disabled")
     if not is_ready:
         response.status_code = 503
-    return {"ready": is_ready, "database": database, "embeddings": embeddings}
+    return Ready(ready=is_ready, database=database, embeddings=embeddings)
