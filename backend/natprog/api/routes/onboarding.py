@@ -3,8 +3,6 @@ ends the session, the tutorial's saved progress, and the comprehension check."""
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter
 from pydantic import Field
 from sqlalchemy.orm import Session
@@ -29,15 +27,15 @@ class ProgressBody(Body):
     checking: bool = Field(default=False, description="The comprehension check is shown.")
 
 
-def _ended(db: Session, session: StudySession) -> dict[str, Any]:
+def _ended(db: Session, session: StudySession) -> SessionEnded:
     code = ending.end_code(session, access.config_for(db, session))
-    return {
-        "status": session.status,
-        "end_reason": session.end_reason,
-        "ended_message": ending.ENDED.get(session.end_reason or ""),
-        "completion_code": code,
-        "redirect_url": completion_url(code) if code else None,
-    }
+    return SessionEnded(
+        status=session.status,
+        end_reason=session.end_reason,
+        ended_message=ending.ENDED.get(session.end_reason or ""),
+        completion_code=code,
+        redirect_url=completion_url(code) if code else None,
+    )
 
 
 @router.post(
@@ -46,7 +44,7 @@ def _ended(db: Session, session: StudySession) -> dict[str, Any]:
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def decline(caller: CallerDep) -> dict[str, Any]:
+async def decline(caller: CallerDep) -> SessionEnded:
     """Not consenting ends the session at once; the slot goes to the next person."""
     return await caller.write(lambda db, s: _ended(db, phases.decline(db, s)))
 
@@ -57,11 +55,14 @@ async def decline(caller: CallerDep) -> dict[str, Any]:
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def progress(body: ProgressBody, caller: CallerDep) -> dict[str, Any]:
+async def progress(body: ProgressBody, caller: CallerDep) -> TutorialProgress:
     """Where the participant is in the instructions, saved before it is acknowledged, so
     that a refresh resumes at that step (or at the comprehension check); the phase's
     deadline does not move."""
-    return await caller.write(lambda db, s: phases.save_progress(db, s, body.step, body.checking))
+    # study/sessions/phases.py (being converted by the lead) still answers dicts: validated
+    # into the response model here, at the boundary.
+    saved = await caller.write(lambda db, s: phases.save_progress(db, s, body.step, body.checking))
+    return TutorialProgress.model_validate(saved)
 
 
 @router.post(
@@ -70,14 +71,13 @@ async def progress(body: ProgressBody, caller: CallerDep) -> dict[str, Any]:
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def comprehension(body: ComprehensionBody, caller: CallerDep) -> dict[str, Any]:
-    def work(db: Session, session: StudySession) -> dict[str, Any]:
-        result = phases.check_comprehension(db, session, body.answers)
-        if result["screened_out"]:
+async def comprehension(body: ComprehensionBody, caller: CallerDep) -> ComprehensionResult:
+    def work(db: Session, session: StudySession) -> ComprehensionResult:
+        checked = phases.check_comprehension(db, session, body.answers)
+        result = ComprehensionResult.model_validate(checked)  # a dict, as `progress`'s
+        if result.screened_out:
             ended = _ended(db, session)
-            result.update(
-                completion_code=ended["completion_code"], redirect_url=ended["redirect_url"]
-            )
+            result.completion_code, result.redirect_url = ended.completion_code, ended.redirect_url
         return result
 
     return await caller.write(work)
