@@ -54,20 +54,25 @@ class UiEventBatchBody(Body):
 
 
 def record_batch(db: Session, session: StudySession, items: list[UiEventItem]) -> None:
-    """Every event of the batch, in order, as `activity.record_ui_event` records one; one
-    commit for all (none if any is refused)."""
+    """Every event of the batch, in order, as `activity.record_ui_event` records one, in the
+    caller's unit of work: all are committed together, none if any is refused."""
     for item in items:
         if item.kind not in activity.UI_EVENTS:
             raise Invalid(f"unknown UI event {item.kind!r}")
     access.touch(session)  # the lease, as any write keeps it
-    for item in items:
-        event = events.log(db, session.experiment_id, f"ui_{item.kind}", item.payload, session)
-        ago = timedelta(milliseconds=min(item.ms_ago, MAX_AGE_MS))
-        if ago:
-            event.server_time -= ago
-            if event.session_time is not None:
-                event.session_time = round(event.session_time - ago.total_seconds(), 3)
-    db.commit()
+    events.log_rows(
+        db,
+        (
+            events.row(
+                session.experiment_id,
+                f"ui_{item.kind}",
+                item.payload,
+                session,
+                ago=timedelta(milliseconds=min(item.ms_ago, MAX_AGE_MS)),
+            )
+            for item in items
+        ),
+    )
 
 
 @router.post(

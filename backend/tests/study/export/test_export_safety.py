@@ -40,13 +40,13 @@ def store_raw_payloads(db: Session, study: Study) -> list[str]:
     stored = []
     dialect = db.get_bind().dialect.name
     for name, raw in HOSTILE_JSON.items():
-        event = events.log(db, study.experiment_id, f"hostile_{name}", {})
+        event_id = events.log(db, study.experiment_id, f"hostile_{name}", {})
         db.commit()
         cast = "CAST(:raw AS json)" if dialect == "postgresql" else ":raw"
         try:
             db.execute(
                 text(f"UPDATE events SET payload = {cast} WHERE id = :id"),
-                {"raw": raw, "id": event.id},
+                {"raw": raw, "id": event_id},
             )
             db.commit()
             stored.append(name)
