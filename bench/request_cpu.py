@@ -5,12 +5,15 @@ Why: the latency of a loaded server is its CPU per request times the queue in fr
 a 2-core machine shared with planner workers, each millisecond of CPU per request counts.
 The issue's target: `GET /api/session` and the write endpoints a few ms each.
 
-What is measured: a DP participant in its task (view, heartbeat, UI event, workspace save,
-phase refresh, DP run), and an NP participant whose chain has a 64-entry library and whose
-search is running (its view, and the job poll: under load the most frequent request, every
-250 ms of every running search). The search never ends by itself (the explosive library
-under the all-A book, 300 s timeout); its worker is set to the lowest CPU priority, so it
-takes only what the server and this client leave.
+What is measured, on two servers per tree:
+- a DP participant in its task, alone on its server with nothing else running, as issue 20
+  defines its target (view, heartbeat, UI event, workspace save, phase refresh, DP run);
+- an NP participant whose chain has a 64-entry library and whose search is running (its
+  view, and the job poll: under load the most frequent request, every 250 ms of every running
+  search). The search never ends by itself (the explosive library under the all-A book,
+  300 s timeout); its worker is set to the lowest CPU priority, so it takes only what the
+  server and this client leave. The server's loops watching the search (20 looks a second)
+  are counted in these rows, and in the "idle" row of that server.
 
 Each endpoint is measured in `--rounds` batches of `--n` requests; the figure is the median
 over batches of (server CPU in the batch) / n. With `--old-tree DIR` (a git worktree of an
@@ -45,6 +48,7 @@ from loadtest.settings import ADMIN_TOKEN
 
 ADMIN = {"Authorization": f"Bearer {ADMIN_TOKEN}"}
 IDLE = "(no requests: server CPU ms per second, its background loops)"
+IDLE_SEARCHING = "(no requests, a search running: server CPU ms per second)"
 DP_RUN = "POST /api/session/dp/run (3 steps)"
 DP_PROGRAM = ["input wood", "input wood", "input wood"]
 # Issue 20's target: the mean of these five ≤ 1.0 ms of API CPU (SQLite, one participant).
@@ -79,15 +83,9 @@ class Target:
     calls: dict[str, Callable[[], httpx.Response]] = field(default_factory=dict)
 
 
-def _calls(c: httpx.Client, url: str) -> dict[str, Callable[[], httpx.Response]]:
+def _dp_calls(c: httpx.Client) -> dict[str, Callable[[], httpx.Response]]:
     dp = participant_in_task(c, ADMIN, DP_CONFIG, "cpu-dp")
-    np = participant_in_task(c, ADMIN, NP_CONFIG, "cpu-np")
-    seed_library(url, np["session_id"], explosive_entries())
     h = {"Authorization": f"Bearer {dp['token']}"}
-    hn = {"Authorization": f"Bearer {np['token']}"}
-    job = c.post("/api/session/jobs", json={"goal": "bread", "hint": "make bread"}, headers=hn)
-    assert job.status_code == 202, job.text
-    job_path = f"/api/session/jobs/{job.json()['id']}"
     rev = [c.get("/api/session", headers=h).json()["workspace_rev"]]
 
     def save() -> httpx.Response:
@@ -100,18 +98,9 @@ def _calls(c: httpx.Client, url: str) -> dict[str, Callable[[], httpx.Response]]
             rev[0] = r.json()["workspace_rev"]
         return r
 
-    def poll() -> httpx.Response:
-        r = c.get(job_path, headers=hn)
-        assert r.json()["status"] in ("queued", "running"), "the search ended: measure anew"
-        return r
-
     body = {"kind": "open_recipe_book", "payload": {"x": 1}}
     return {
         "GET /api/session (DP)": lambda: c.get("/api/session", headers=h),
-        "GET /api/session (NP, 64 entries, search running)": lambda: c.get(
-            "/api/session", headers=hn
-        ),
-        "GET /api/session/jobs/{id} (running)": poll,
         "POST /api/session/heartbeat": lambda: c.post("/api/session/heartbeat", headers=h),
         "POST /api/session/events": lambda: c.post("/api/session/events", json=body, headers=h),
         "PUT /api/session/workspace": save,
@@ -122,9 +111,31 @@ def _calls(c: httpx.Client, url: str) -> dict[str, Callable[[], httpx.Response]]
     }
 
 
+def _np_calls(c: httpx.Client, url: str) -> dict[str, Callable[[], httpx.Response]]:
+    np = participant_in_task(c, ADMIN, NP_CONFIG, "cpu-np")
+    seed_library(url, np["session_id"], explosive_entries())
+    hn = {"Authorization": f"Bearer {np['token']}"}
+    job = c.post("/api/session/jobs", json={"goal": "bread", "hint": "make bread"}, headers=hn)
+    assert job.status_code == 202, job.text
+    job_path = f"/api/session/jobs/{job.json()['id']}"
+
+    def poll() -> httpx.Response:
+        r = c.get(job_path, headers=hn)
+        assert r.json()["status"] in ("queued", "running"), "the search ended: measure anew"
+        return r
+
+    return {
+        "GET /api/session (NP, 64 entries, search running)": lambda: c.get(
+            "/api/session", headers=hn
+        ),
+        "GET /api/session/jobs/{id} (running)": poll,
+    }
+
+
 @contextmanager
-def target(label: str, db: str, tree: Path | None) -> Iterator[Target]:
-    """A server on a fresh database, running this repository's code or `tree`'s."""
+def target(label: str, db: str, tree: Path | None, *, searching: bool) -> Iterator[Target]:
+    """A server on a fresh database, running this repository's code or `tree`'s: with the
+    DP participant alone, or (`searching`) with the NP participant and its running search."""
     with tempfile.TemporaryDirectory() as tmp, fresh_database(db, Path(tmp)) as url:
         server = Server(url, Path(tmp), workers=1, embeddings=False)
         if tree is not None:  # imported before the editable install's finder
@@ -135,10 +146,11 @@ def target(label: str, db: str, tree: Path | None) -> Iterator[Target]:
         server.start()
         try:
             c = httpx.Client(base_url=server.base, timeout=30)
-            t = Target(label, server, c, _calls(c, url))
-            time.sleep(0.5)  # the search's worker has started: lower its priority
-            for kid in server.children():
-                kid.nice(19)
+            t = Target(label, server, c, _np_calls(c, url) if searching else _dp_calls(c))
+            if searching:
+                time.sleep(0.5)  # the search's worker has started: lower its priority
+                for kid in server.children():
+                    kid.nice(19)
             yield t
         finally:
             server.stop()
@@ -166,24 +178,28 @@ def measure(
 ) -> dict[str, dict[str, list[float]]]:
     """{label: {endpoint: [cpu per request of each batch…, then latencies under 'lat:']}}."""
     with ExitStack() as stack:
-        targets = [stack.enter_context(target("new", db, new))]
-        if old is not None:
-            targets.insert(0, stack.enter_context(target("old", db, old)))
-        names = list(targets[0].calls)
-        out: dict[str, dict[str, list[float]]] = {t.label: {} for t in targets}
+        # One server per tree and kind: (label, searching) -> Target.
+        servers = {
+            (label, searching): stack.enter_context(target(label, db, tree, searching=searching))
+            for label, tree in ([("old", old)] if old is not None else []) + [("new", new)]
+            for searching in (False, True)
+        }
+        labels = list(dict.fromkeys(label for label, _ in servers))
+        out: dict[str, dict[str, list[float]]] = {label: {} for label in labels}
         for r in range(rounds):
-            for t in targets:  # what the background loops cost without requests
+            for (label, searching), t in servers.items():  # the background loops alone
                 proc = psutil.Process(t.server.pid)
                 before = sum(proc.cpu_times()[:2])
                 time.sleep(1.0)
                 idle = sum(proc.cpu_times()[:2]) - before
-                out[t.label].setdefault(IDLE, []).append(idle)
-            for name in names:
-                order = targets if r % 2 == 0 else targets[::-1]
-                for t in order:
-                    cpu, lat = batch(t, name, n)
-                    out[t.label].setdefault(name, []).append(cpu)
-                    out[t.label].setdefault("lat:" + name, []).extend(lat)
+                out[label].setdefault(IDLE_SEARCHING if searching else IDLE, []).append(idle)
+            for searching in (False, True):
+                for name in servers[(labels[-1], searching)].calls:
+                    order = labels if r % 2 == 0 else labels[::-1]
+                    for label in order:
+                        cpu, lat = batch(servers[(label, searching)], name, n)
+                        out[label].setdefault(name, []).append(cpu)
+                        out[label].setdefault("lat:" + name, []).extend(lat)
         return out
 
 
@@ -205,7 +221,8 @@ def main() -> None:
         f"load average {load0:.2f} before / {psutil.getloadavg()[0]:.2f} after, {sys.argv}"
     )
     labels = list(out)
-    names = [k for k in out[labels[-1]] if not k.startswith("lat:") and k != IDLE]
+    idles = (IDLE, IDLE_SEARCHING)
+    names = [k for k in out[labels[-1]] if not k.startswith("lat:") and k not in idles]
     headers = ["endpoint"]
     for label in labels:
         headers += [f"CPU ms, median ({label})", f"min–max ({label})", f"latency p50 ({label})"]
@@ -230,11 +247,12 @@ def main() -> None:
             "",
         ]
     rows.append(target)
-    idle = [IDLE]
-    for label in labels:
-        per_s = [1000 * x for x in out[label][IDLE]]
-        idle += [f"{statistics.median(per_s):.1f}", f"{min(per_s):.1f}–{max(per_s):.1f}", ""]
-    rows.append(idle)
+    for name in idles:
+        idle = [name]
+        for label in labels:
+            per_s = [1000 * x for x in out[label][name]]
+            idle += [f"{statistics.median(per_s):.1f}", f"{min(per_s):.1f}–{max(per_s):.1f}", ""]
+        rows.append(idle)
     print(f"{args.rounds} batches of {args.n} requests per endpoint and server")
     print(markdown_table(headers, rows))
 

@@ -77,10 +77,12 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     # options, so every way the app is run (`natprog serve`, one process or several, tests)
     # trusts exactly `trusted_proxies`; `natprog serve` turns uvicorn's own copy off.
     app.add_middleware(ProxyHeadersMiddleware, trusted_hosts=settings.trusted_proxies)
-    app.include_router(health.router)
+    # The participant's routers first, the page's most frequent request (an event batch)
+    # first of all: the router tries routers and routes in order (docs/decisions.md D13).
+    app.include_router(event_batch.router)
     app.include_router(participant.router)
     app.include_router(job_stream.router)
-    app.include_router(event_batch.router)
+    app.include_router(health.router)
     app.include_router(admin.router)
     app.include_router(onboarding.router)
     app.include_router(rehearsal.admin)

@@ -135,6 +135,8 @@ async def admit(
     await run_in_threadpool(verifier.verify, gate.check, body.study_id)
 
 
+# The most frequent requests first (the view, UI events, saves, heartbeats): the router tries
+# the routes in order, a few µs each (docs/decisions.md D13).
 @router.get(
     "/api/session",
     response_model=SessionView,
@@ -143,6 +145,66 @@ async def admit(
 )
 async def get_session(caller: ReaderDep) -> dict[str, Any]:
     return await caller.view()
+
+
+@router.post(
+    "/api/session/events",
+    response_model=Ok,
+    responses=errors(401, 422, 429),
+    dependencies=PARTICIPANT_AUTH,
+)
+async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> dict[str, Any]:
+    size = len(json.dumps(body.payload))
+    if size > MAX_EVENT_BYTES:
+        raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
+    limits.take_event(caller.token or "", size)
+    await caller.write(
+        lambda db, session: activity.record_ui_event(db, session, body.kind, body.payload),
+        scalars_only=True,
+    )
+    return {"ok": True}
+
+
+@router.put(
+    "/api/session/workspace",
+    response_model=WorkspaceSaved,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
+async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> dict[str, Any]:
+    if len(json.dumps(body.workspace)) > MAX_WORKSPACE_BYTES:
+        raise Invalid(f"the workspace is over {MAX_WORKSPACE_BYTES // 1000} kB")
+
+    def work(db: Session, session: StudySession) -> dict[str, Any]:
+        rev = activity.save_workspace(db, session, body.workspace, body.base_rev)
+        # What a heartbeat answers too: the save kept the lease, so the page skips one.
+        return {
+            "workspace_rev": rev,
+            "seconds_left": access.seconds_left(session),
+            "phase": session.phase,
+        }
+
+    return await caller.write(work, scalars_only=True)
+
+
+@router.post(
+    "/api/session/heartbeat",
+    response_model=Heartbeat,
+    responses=errors(401, 409, 422),
+    dependencies=PARTICIPANT_AUTH,
+)
+async def heartbeat(caller: CallerDep) -> dict[str, Any]:
+    return await caller.write(_heartbeat, scalars_only=True)
+
+
+def _heartbeat(db: Session, session: StudySession) -> dict[str, Any]:
+    activity.heartbeat(db, session)
+    return {
+        "ok": True,
+        "seconds_left": access.seconds_left(session),
+        "phase": session.phase,
+        "workspace_rev": session.workspace_rev,
+    }
 
 
 @router.post(
@@ -319,63 +381,3 @@ def _by_words(hint: str) -> str:
         if item in text:
             return item
     raise Invalid("no item name found in the hint: choose the goal yourself")
-
-
-@router.post(
-    "/api/session/events",
-    response_model=Ok,
-    responses=errors(401, 422, 429),
-    dependencies=PARTICIPANT_AUTH,
-)
-async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> dict[str, Any]:
-    size = len(json.dumps(body.payload))
-    if size > MAX_EVENT_BYTES:
-        raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
-    limits.take_event(caller.token or "", size)
-    await caller.write(
-        lambda db, session: activity.record_ui_event(db, session, body.kind, body.payload),
-        scalars_only=True,
-    )
-    return {"ok": True}
-
-
-@router.put(
-    "/api/session/workspace",
-    response_model=WorkspaceSaved,
-    responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
-)
-async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> dict[str, Any]:
-    if len(json.dumps(body.workspace)) > MAX_WORKSPACE_BYTES:
-        raise Invalid(f"the workspace is over {MAX_WORKSPACE_BYTES // 1000} kB")
-
-    def work(db: Session, session: StudySession) -> dict[str, Any]:
-        rev = activity.save_workspace(db, session, body.workspace, body.base_rev)
-        # What a heartbeat answers too: the save kept the lease, so the page skips one.
-        return {
-            "workspace_rev": rev,
-            "seconds_left": access.seconds_left(session),
-            "phase": session.phase,
-        }
-
-    return await caller.write(work, scalars_only=True)
-
-
-@router.post(
-    "/api/session/heartbeat",
-    response_model=Heartbeat,
-    responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
-)
-async def heartbeat(caller: CallerDep) -> dict[str, Any]:
-    return await caller.write(_heartbeat, scalars_only=True)
-
-
-def _heartbeat(db: Session, session: StudySession) -> dict[str, Any]:
-    activity.heartbeat(db, session)
-    return {
-        "ok": True,
-        "seconds_left": access.seconds_left(session),
-        "phase": session.phase,
-        "workspace_rev": session.workspace_rev,
-    }
