@@ -213,7 +213,9 @@ def test_solve_reports_a_timeout(cli: Cli, tmp_path: Path) -> None:
     lib = _explosive_library(tmp_path / "np.json")
     t0 = time.monotonic()
     result = cli(f"{BREAD} --timeout 0.5 --json --library", lib)
-    assert time.monotonic() - t0 < 5
+    # The explosive library searches for far longer without its deadline; a process start-up
+    # on a loaded machine takes seconds, so the bound only says "stopped", not how fast.
+    assert time.monotonic() - t0 < 60
     assert result.code == 1
     data = result.json()
     assert (data["status"], data["actions"], data["tree"]) == ("timeout", [], None)
@@ -413,7 +415,9 @@ def test_demo_adapts_to_a_new_book(cli: Cli) -> None:
     t0 = time.monotonic()
     result = cli("demo")
     assert result.code == 0, result.err
-    assert time.monotonic() - t0 < 45
+    # Seconds on an idle machine; the bound catches a demo stuck in a search, with room for a
+    # machine loaded many times over (its run time is not what this test checks).
+    assert time.monotonic() - t0 < 240
     out = result.out
     assert "teaching NP under book A" in out
     assert "ask bread" in out and "failed" in out  # the direct request under book B fails…

@@ -14,7 +14,9 @@ import pytest
 from tests.study_server import ADMIN
 
 WAIT_LIMIT = 5.0  # seconds any one request may take (the busy handler's wait is 30 s)
-HOLD_SECONDS = 3.0
+# The held write lock is let go once the reads have answered, or at this deadline: reads that
+# wait behind the writes (every pool thread waiting, as before) answer only after it.
+HOLD_DEADLINE = 60.0
 
 
 def _timed(call) -> tuple[float, Any]:
@@ -100,13 +102,16 @@ def test_reads_answer_while_admin_writes_wait_for_sqlite(
     exp = experiment(batches=1, conditions=["dp"])
     reader = participant(exp, "reader")
     reader.start_task()
-    held = threading.Event()
+    held, reads_done = threading.Event(), threading.Event()
+    read_at: list[float] = []  # when each read was answered
+    released_at: list[float] = []
 
     def hold_the_write_lock() -> None:  # a slow writer: a big launch, a sweep, another process
         conn = sqlite3.connect(database_url.split("///", 1)[1], isolation_level=None)
         conn.execute("BEGIN IMMEDIATE")
         held.set()
-        time.sleep(HOLD_SECONDS)
+        reads_done.wait(HOLD_DEADLINE)
+        released_at.append(time.monotonic())
         conn.rollback()
         conn.close()
 
@@ -120,7 +125,11 @@ def test_reads_answer_while_admin_writes_wait_for_sqlite(
 
     def read_later():
         time.sleep(0.5)  # once the writes have queued
-        return reader.get("/api/session")
+        response = reader.get("/api/session")
+        read_at.append(time.monotonic())
+        if len(read_at) == 5:
+            reads_done.set()
+        return response
 
     calls = [lambda n=n: _timed(lambda: create(n)) for n in range(45)]
     calls += [lambda: _timed(read_later) for _ in range(5)]
@@ -130,7 +139,8 @@ def test_reads_answer_while_admin_writes_wait_for_sqlite(
     assert not [a for a in answers if isinstance(a, BaseException)], answers[:3]
     bad = [(r.request.url.path, r.status_code, r.text[:200]) for _, r in answers if r.is_error]
     assert not bad, bad
-    reads = sorted(seconds - 0.5 for seconds, _ in answers[45:])
-    assert reads[-1] < 1.0, reads  # before: ~HOLD_SECONDS, every pool thread was waiting
+    # Every read was answered while the writes still waited for the lock (an order of events,
+    # not a latency: bench/RESULTS.md has the figures).
+    assert max(read_at) < released_at[0], [t - released_at[0] for t in read_at]
     listed = client.get("/api/admin/experiments", headers=ADMIN).json()
     assert len([e for e in listed if e["name"].startswith("queued-")]) == 45

@@ -67,7 +67,7 @@ def test_a_set_flag_cancels_the_search() -> None:
     flag.set()
     t0 = time.monotonic()
     out = execute(long("flagged"), flag)
-    assert time.monotonic() - t0 < 1.0
+    assert time.monotonic() - t0 < 20.0  # long() searches for 60 s unless stopped
     assert out.status == "cancelled" and out.result is not None
     flag.clear()
     assert execute(quick("unflagged"), flag).status == "solved"

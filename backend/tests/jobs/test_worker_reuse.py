@@ -166,10 +166,10 @@ def test_a_killed_search_process_is_an_error_at_once_and_the_next_job_is_solved(
     wait_status(pg_url, job_id, ("running",))
     killed = search_pid(pg_url, job_id)
     os.kill(killed, signal.SIGKILL)
-    t0 = time.monotonic()
-    row = wait_status(pg_url, job_id, FINAL_JOB, timeout=5)
+    row = wait_status(pg_url, job_id, FINAL_JOB, timeout=30)
+    # Seen by its worker: the sweep (3 s or more) would have written job_holders.LOST, "the
+    # search was lost: ...", instead of the worker's "worker crashed".
     assert row.status == "error" and "worker crashed" in (row.error or ""), row.error
-    assert time.monotonic() - t0 < 1.0  # seen by its worker, not the sweep (3 s or more)
     assert search_pid(pg_url, solved_quick(api, exp, pg_url)) != killed
     assert worker_pid(pool) == worker
 

@@ -26,7 +26,7 @@ class FakeLLM(BaseHTTPRequestHandler):
              "body": json.loads(self.rfile.read(length))}
         )  # fmt: skip
         if server.fault == "slow":
-            time.sleep(1.0)
+            time.sleep(5.0)  # far past the test's 0.2 s cut-off, so the bound below has room
         if server.fault == "500":
             self.send_response(500)
             self.end_headers()
@@ -102,7 +102,9 @@ def test_a_slow_model_is_cut_off_inside_the_search_budget(llm, monkeypatch) -> N
     monkeypatch.setenv("NATPROG_LLM_TIMEOUT", "0.2")
     t0 = time.monotonic()
     result = solve(_library(), ALL_A, EMPTY, "paper", "paper", proposer="distance+llm")
-    assert time.monotonic() - t0 < 0.9
+    # Cut off at 0.2 s: well before the model's 5 s answer even on a loaded machine (the
+    # latency itself is a benchmark's, not a test's).
+    assert time.monotonic() - t0 < 2.5
     assert result.solved and result.stats["llm"] == "timeout"
 
 

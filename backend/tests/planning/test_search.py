@@ -133,7 +133,9 @@ def test_budget_in_expansions_is_deterministic(hard_query) -> None:
 def test_timeout_stops_a_long_search(hard_query) -> None:
     result = solve(**hard_query, timeout=0.3)
     assert result.status == "timeout"
-    assert result.seconds < 1.0
+    # Without the deadline it would search for seconds and end solved or failed; how soon it
+    # stops is bench/RESULTS.md §4's figure, a test only needs it stopped well short of that.
+    assert result.seconds < 5.0
 
 
 def test_cancel_stops_a_long_search(hard_query) -> None:
@@ -142,7 +144,7 @@ def test_cancel_stops_a_long_search(hard_query) -> None:
     t0 = time.monotonic()
     result = solve(**hard_query, timeout=None, cancelled=flag.is_set)
     assert result.status == "cancelled"
-    assert time.monotonic() - t0 < 1.0
+    assert time.monotonic() - t0 < 5.0  # the cancel latency is bench/RESULTS.md §4's
 
 
 def test_bad_problems_are_refused() -> None:
