@@ -208,27 +208,12 @@ def _session_events(db: Session, session_id: int) -> SessionEvents:
     if session is None:
         raise NotFound(f"no session {session_id}")
     rows = db.scalars(select(Event).where(Event.session_id == session_id).order_by(Event.id)).all()
+    # The session's and each event's views are their rows' columns of the same names, read
+    # from the rows' attributes; the exclusion is the one field a session row does not hold.
+    brief = SessionBrief.model_validate(session, from_attributes=True)
+    brief.exclusion = _exclusion(db, session)
     return SessionEvents(
-        session=SessionBrief(
-            id=session.id,
-            status=session.status,
-            phase=session.phase,
-            condition=session.condition,
-            generation=session.generation,
-            built=session.built,
-            submissions=session.submissions,
-            exclusion=_exclusion(db, session),
-        ),
-        events=[
-            EventView(
-                id=e.id,
-                kind=e.kind,
-                payload=e.payload,
-                server_time=e.server_time,
-                session_time=e.session_time,
-            )
-            for e in rows
-        ],
+        session=brief, events=[EventView.model_validate(e, from_attributes=True) for e in rows]
     )
 
 

@@ -241,10 +241,6 @@ def status_grid(db: Session, experiment: Experiment) -> Grid:
 
 
 def summary(experiment: Experiment) -> ExperimentInfo:
-    return ExperimentInfo(
-        id=experiment.id,
-        name=experiment.name,
-        status=experiment.status,
-        created_at=experiment.created_at,
-        config=config_of(experiment),
-    )
+    """Every field of the view is the row's column of the same name (the config validated as
+    `config_of` does), so it is read from the row's attributes."""
+    return ExperimentInfo.model_validate(experiment, from_attributes=True)
