@@ -262,7 +262,7 @@ def test_a_pilot_walks_the_flow_without_a_slot_or_library_additions(factory) -> 
         real = _enter(db, experiment, "p1")
         assert real.generation == 1 and real.slot_id == preview.slot_id
         grid = lifecycle.status_grid(db, experiment)
-        assert [a["session_id"] for a in grid["active"]] == [real.id]
+        assert [a.session_id for a in grid.active] == [real.id]
 
 
 def test_batches_can_have_their_own_condition_sets(factory) -> None:
