@@ -18,7 +18,7 @@ from contextlib import asynccontextmanager, contextmanager
 from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.orm import Session, SessionTransaction, sessionmaker
 
 T = TypeVar("T")
 log = logging.getLogger(__name__)
@@ -188,6 +188,48 @@ def checkpoint(db: Session, why: str) -> None:
         raise RuntimeError(f"checkpoint ({why}) needs a unit of work")
     db.commit()
     _run_hooks(unit)
+
+
+class Savepoint:
+    """A part of a unit of work that `savepoint` opened: `undo()`, as the part's last act,
+    takes back what the part wrote while the rest of the unit goes on."""
+
+    def __init__(self, nested: SessionTransaction) -> None:
+        self._nested = nested
+        self.undone = False
+
+    def undo(self) -> None:
+        self._nested.rollback()
+        self.undone = True
+
+
+@contextmanager
+def savepoint(db: Session) -> Iterator[Savepoint]:
+    """A part of `db`'s unit of work that can be undone alone (a racing insert, a job another
+    writer ended first): rolled back when it raises or calls `undo()`, else kept. Not a
+    commit: its release makes nothing durable (the unit's commit does). Undone, it also takes
+    back what the unit recorded during it: the hooks it registered (a hook runs only for a
+    change that stands) and the row locks it took (Postgres releases them). The unit of
+    work's business rather than `db.begin_nested()` in the domain for those two reasons."""
+    unit = _current(db)
+    if unit is None:
+        raise RuntimeError("a savepoint is part of a unit of work (UnitOfWork, run or step)")
+    hooks, rows = len(unit.hooks), set(unit.rows)
+
+    def forget() -> None:
+        del unit.hooks[hooks:]
+        for key in set(unit.rows) - rows:
+            del unit.rows[key]
+
+    try:
+        with db.begin_nested() as nested:  # released on exit; rolled back on an error
+            part = Savepoint(nested)
+            yield part
+    except BaseException:
+        forget()
+        raise
+    if part.undone:
+        forget()
 
 
 def lock(db: Session, key: LockKey) -> Any:

@@ -31,7 +31,7 @@ from natprog.db.models import (
     StudySession,
     utcnow,
 )
-from natprog.db.unit_of_work import step
+from natprog.db.unit_of_work import savepoint, step
 from natprog.prolific import places
 from natprog.prolific.client import ProlificClient, ProlificError, Study
 from natprog.study import events
@@ -133,7 +133,7 @@ def apply_status(
     now, previous = utcnow(), None if row is None else row.status
     try:
         # A savepoint: a racing insert of the same submission undoes only this record.
-        with db.begin_nested():
+        with savepoint(db):
             if row is None:
                 row = ProlificSubmission(
                     id=submission_id,

@@ -37,6 +37,7 @@ from natprog.db.models import (
     ProlificWebhookEvent,
     utcnow,
 )
+from natprog.db.unit_of_work import savepoint
 from natprog.prolific import sync
 from natprog.study.errors import Invalid, Unauthorized
 
@@ -140,7 +141,7 @@ def receive(
         # event id is not kept, so a redelivery after the participant arrives is applied.
         return Received({"applied": False, "reason": "unknown submission"})
     try:
-        with db.begin_nested():  # undone alone if the same event id is being applied
+        with savepoint(db):  # undone alone if the same event id is being applied
             if event_id:
                 db.add(
                     ProlificWebhookEvent(

@@ -1,8 +1,10 @@
 """The unit of work: commit when the work returns, roll back when it raises, after-commit hooks
-only after a commit, locks in one fixed order, the SQLite gate and the per-name queues."""
+only after a commit, locks in one fixed order, savepoints, the SQLite gate and the per-name
+queues; and that nothing else in natprog commits."""
 
 from __future__ import annotations
 
+import ast
 import asyncio
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -25,9 +27,12 @@ from natprog.db.unit_of_work import (
     lock,
     locked,
     run,
+    savepoint,
     step,
 )
 from tests.dbs import backends, fresh_database
+
+NATPROG = Path(__file__).resolve().parents[2] / "natprog"
 
 
 @pytest.fixture(params=backends())
@@ -249,3 +254,98 @@ def test_a_kept_refusal_commits_what_was_written_and_still_raises(
         run(factory, work)
     assert _values(factory) == ["the failed run, counted"]
     assert seen == ["hook"]
+
+
+def test_a_savepoint_undone_takes_back_its_writes_hooks_and_locks(
+    factory: sessionmaker[Session],
+) -> None:
+    """The outcome of a job another writer ended first: the part is undone, the rest of the
+    unit commits, and neither the part's hook nor its lock outlives it."""
+    seen: list[str] = []
+    with UnitOfWork(factory) as db:
+        _insert(db, 1, "before")
+        after_commit(db, lambda: seen.append("before"))
+        with savepoint(db) as part:
+            _insert(db, 2, "the lost part")
+            after_commit(db, lambda: seen.append("the lost part"))
+            lock(db, _Probe("in the part"))
+            part.undo()
+        assert not holds(db, _Probe("in the part"))
+        with savepoint(db):  # kept: released into the unit, committed with it
+            _insert(db, 3, "kept")
+            after_commit(db, lambda: seen.append("kept"))
+    assert _values(factory) == ["before", "kept"]
+    assert seen == ["before", "kept"]
+
+
+def test_a_savepoint_that_raises_is_undone_alone(factory: sessionmaker[Session]) -> None:
+    """A racing insert of the same row: the part's duplicate key undoes only the part."""
+    run(factory, lambda db: _insert(db, 1, "theirs"))
+    seen: list[str] = []
+
+    def work(db: Session) -> str:
+        _insert(db, 2, "mine")
+        try:
+            with savepoint(db):
+                after_commit(db, lambda: seen.append("the duplicate's"))
+                _insert(db, 1, "a duplicate")
+        except Exception as err:
+            return type(err).__name__
+        return "no error"
+
+    assert run(factory, work) == "IntegrityError"
+    assert _values(factory) == ["theirs", "mine"]
+    assert seen == []
+
+
+def test_a_savepoint_outside_a_unit_of_work_is_refused(factory: sessionmaker[Session]) -> None:
+    with factory() as db, pytest.raises(RuntimeError, match="unit of work"), savepoint(db):
+        pass
+
+
+# The module that owns transactions; every other module's work runs inside its units.
+OWNER = NATPROG / "db" / "unit_of_work.py"
+# Calls that end or open a transaction (`begin` and `begin_nested` commit on leaving their
+# block): only OWNER makes them.
+TRANSACTION_CALLS = ("commit", "begin", "begin_nested")
+# Known calls elsewhere, (path under natprog, call) → how many; the test fails when one is
+# gone (then delete it here) as when a new one appears, so the list only shrinks.
+STILL_COMMITTING: dict[tuple[str, str], int] = {
+    ("api/routes/event_batch.py", "commit"): 1,  # being removed by the lead
+}
+
+
+def _transaction_calls(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    return [
+        node.func.attr
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Attribute)
+        and node.func.attr in TRANSACTION_CALLS
+    ]
+
+
+def test_only_the_unit_of_work_commits() -> None:
+    """Domain functions take a session and never commit (docs/architecture.md, concurrency
+    rules): read from the source with `ast`, so a commit in a docstring does not count and
+    nothing is imported. db/leader.py needs no exception: its advisory lock lives on an
+    AUTOCOMMIT connection, with no commit of its own."""
+    found: dict[tuple[str, str], int] = {}
+    for path in sorted(NATPROG.rglob("*.py")):
+        if path == OWNER:
+            continue
+        for call in _transaction_calls(path):
+            key = (path.relative_to(NATPROG).as_posix(), call)
+            found[key] = found.get(key, 0) + 1
+    assert found == STILL_COMMITTING, (
+        "a transaction is committed, or a savepoint opened, outside db/unit_of_work.py: run "
+        "the work through `run`, `UnitOfWork` or `step`, or use `savepoint` (or, if one in "
+        "STILL_COMMITTING is gone, delete it there)"
+    )
+
+
+def test_the_scan_sees_a_commit() -> None:
+    """The check above finds what it looks for: a commit, a `with db.begin()`, a savepoint."""
+    assert _transaction_calls(OWNER).count("commit") >= 3
+    assert _transaction_calls(OWNER).count("begin_nested") == 1

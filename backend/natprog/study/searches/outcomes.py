@@ -65,8 +65,7 @@ def apply_outcome(db: Session, outcome: JobOutcome) -> None:
         payload["error"] = outcome.error
     # A savepoint: a writer that does not lock the session (the lost-job sweep) may end the
     # job first; its end then stands and the plan is not applied.
-    nested = db.begin_nested()
-    try:
+    with unit_of_work.savepoint(db) as part:
         if outcome.status == JobStatus.SOLVED and outcome.result is not None:
             applied = _apply_plan(db, session, outcome.result)
             if applied.get("error"):  # the plan does not run on the state as it is now
@@ -75,13 +74,8 @@ def apply_outcome(db: Session, outcome: JobOutcome) -> None:
         won = record_final(
             db, job, status, error, result=outcome.result, seconds=outcome.seconds, event=payload
         )
-    except BaseException:
-        nested.rollback()
-        raise
-    if won:
-        nested.commit()
-    else:
-        nested.rollback()
+        if not won:
+            part.undo()
 
 
 def _note_hard_stop(db: Session, job: PlannerJob, outcome: JobOutcome) -> None:
