@@ -16,6 +16,11 @@ through these states, each committed before the next request to Prolific:
 A refusal (4xx) means nothing was paid, and the bulk goes back to ``created``. A ``paying``
 bulk found by a later run is treated as uncertain: its run was killed while Prolific was
 answering, or is still running. Excluded sessions are never bonused.
+
+One file over 400 lines: every function moves payments between the states above or reads
+them, and a bonus is paid once only because of the order of the steps around each call to
+Prolific (`_run`, `_set_up`, `_pay_bulk`); split, a reader checking that order would follow
+one flow across files.
 """
 
 from __future__ import annotations
