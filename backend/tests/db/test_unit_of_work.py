@@ -309,10 +309,9 @@ OWNER = NATPROG / "db" / "unit_of_work.py"
 # block): only OWNER makes them.
 TRANSACTION_CALLS = ("commit", "begin", "begin_nested")
 # Known calls elsewhere, (path under natprog, call) → how many; the test fails when one is
-# gone (then delete it here) as when a new one appears, so the list only shrinks.
-STILL_COMMITTING: dict[tuple[str, str], int] = {
-    ("api/routes/event_batch.py", "commit"): 1,  # being removed by the lead
-}
+# gone (then delete it here) as when a new one appears, so the list only shrinks. Empty since
+# 55cc7c0 removed the last one (the event-batch route's).
+STILL_COMMITTING: dict[tuple[str, str], int] = {}
 
 
 def _transaction_calls(path: Path) -> list[str]:
