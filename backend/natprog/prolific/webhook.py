@@ -24,7 +24,6 @@ import json
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
 
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
@@ -40,6 +39,7 @@ from natprog.db.models import (
 from natprog.db.unit_of_work import savepoint
 from natprog.prolific import sync
 from natprog.study.errors import Invalid, Unauthorized
+from natprog.study.view_model import ResponseModel
 
 
 def sign(secret: str, timestamp: str, body: bytes) -> str:
@@ -85,13 +85,21 @@ def _experiment_of(db: Session, submission_id: str) -> str | None:
     ).first()
 
 
+# What Prolific is answered: the API's response model (api/responses/prolific.py re-exports
+# it). No docstring: it would become the schema's description.
+class HookResult(ResponseModel):
+    applied: bool
+    reason: str | None = None
+    freed_session: int | None = None
+
+
 @dataclass(frozen=True)
 class Received:
     """The answer for Prolific; the experiment the delivery touched; and, when it
     contradicted what is stored, the submission to ask Prolific about (after the answer, with
     no transaction open)."""
 
-    answer: dict[str, Any]
+    answer: HookResult
     experiment_id: str | None = None
     check: str | None = None
 
@@ -125,7 +133,7 @@ def receive(
         raise Invalid("the webhook body is not a JSON object")
     if event.get("event_type") != "submission.status.change":
         return Received(
-            {"applied": False, "reason": f"event {event.get('event_type')!r} is not used"}
+            HookResult(applied=False, reason=f"event {event.get('event_type')!r} is not used")
         )
     submission_id, status = event.get("resource_id"), event.get("status")
     pid = event.get("participant_id") or ""
@@ -134,12 +142,12 @@ def receive(
     if event_id is not None and len(event_id) > 128:
         raise Invalid("X-Event-ID is longer than 128 characters")
     if event_id and _seen(db, event_id):
-        return Received({"applied": False, "reason": f"event {event_id} was already handled"})
+        return Received(HookResult(applied=False, reason=f"event {event_id} was already handled"))
     experiment_id = _experiment_of(db, submission_id)
     if experiment_id is None:
         # Not a participant of ours yet (still on the way): the next poll records it. The
         # event id is not kept, so a redelivery after the participant arrives is applied.
-        return Received({"applied": False, "reason": "unknown submission"})
+        return Received(HookResult(applied=False, reason="unknown submission"))
     try:
         with savepoint(db):  # undone alone if the same event id is being applied
             if event_id:
@@ -156,14 +164,14 @@ def receive(
                 db, experiment_id, submission_id, str(pid), status, "webhook", ordered=True
             )
     except IntegrityError:  # the same event id, delivered twice at once: the other applies it
-        return Received({"applied": False, "reason": f"event {event_id} was already handled"})
+        return Received(HookResult(applied=False, reason=f"event {event_id} was already handled"))
     if event_id and result.outcome != "applied":
         _record_outcome(db, event_id, result.outcome)
     if not result.new:
         check = submission_id if result.outcome == "check" else None
-        answer = {"applied": False, "reason": REASONS[result.outcome]}
+        answer = HookResult(applied=False, reason=REASONS[result.outcome])
         return Received(answer, experiment_id, check)
-    return Received({"applied": True, "freed_session": result.freed}, experiment_id)
+    return Received(HookResult(applied=True, freed_session=result.freed), experiment_id)
 
 
 def _record_outcome(db: Session, event_id: str, outcome: str) -> None:

@@ -13,6 +13,7 @@ from natprog.api.responses.common import ResponseModel
 from natprog.prolific.views import PayReport as PayReport
 from natprog.prolific.views import ProlificStatus as ProlificStatus
 from natprog.prolific.views import SyncResult as SyncResult
+from natprog.prolific.webhook import HookResult as HookResult
 
 
 class ProlificPricing(ResponseModel):
@@ -35,9 +36,3 @@ class Approved(ResponseModel):
 class Excluded(ResponseModel):
     session_id: int
     excluded: bool
-
-
-class HookResult(ResponseModel):
-    applied: bool
-    reason: str | None = None
-    freed_session: int | None = None

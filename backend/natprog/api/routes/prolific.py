@@ -173,8 +173,8 @@ async def prolific_hook(
                 got.experiment_id,
                 got.check,
             )
-        elif got.answer["applied"]:
+        elif got.answer.applied:
             tasks.add_task(
                 places_after_change, services.settings, services.sessions, got.experiment_id
             )
-    return HookResult.model_validate(got.answer)  # webhook.receive answers a dict, for now
+    return got.answer
