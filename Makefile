@@ -2,17 +2,23 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
+UV := $(VENV)/bin/uv
 STAMP := $(VENV)/.installed
+# The CPU build of torch lies on this disk (pip's find-links, /etc/pip.conf).
+WHEELS := /opt/wheels
 
-.PHONY: run test lint bench demo clean frontend test-backend test-fast test-frontend test-e2e client lint-frontend redis deploy-tools bench-tools
+.PHONY: run test lint bench demo clean frontend test-backend test-fast test-frontend test-e2e client lint-frontend redis deploy-tools bench-tools tools install
 
+# uv resolves and downloads in parallel: the same 111 packages, same versions, in 38 s here where
+# pip took 16 min on the same loaded machine (bench/RESULTS.md §18b). It is told to use the
+# system's certificates (this network's TLS goes through its own CA) and the wheel folder. Torch
+# is pinned with its local version so that neither sentence-transformers nor PyPI's build pulls
+# several GB of CUDA wheels.
 $(STAMP): backend/pyproject.toml
 	python3 -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
-	# The CPU build of torch lies on this disk; install it first and pinned so that
-	# sentence-transformers does not pull several GB of CUDA wheels.
-	$(PIP) install --quiet torch==2.13.0
-	$(PIP) install --quiet -e 'backend[test]'
+	$(PIP) install --quiet uv==0.13.15
+	$(UV) pip install --quiet --system-certs --python $(PY) --find-links $(WHEELS) \
+		'torch==2.13.0+cpu' -e 'backend[test]'
 	touch $(STAMP)
 
 # The web app (participant app + experimenter console), served by the API server.
@@ -26,6 +32,11 @@ frontend/dist/index.html: frontend/node_modules/.installed $(FRONTEND_SRC)
 
 frontend: frontend/dist/index.html
 
+# Playwright without its browsers (the system Chromium is used), as e2e/run.sh installs it; npm
+# writes .package-lock.json last, and run.sh skips its own npm ci while it is newer than the lock.
+e2e/node_modules/.package-lock.json: e2e/package-lock.json
+	cd e2e && PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund --loglevel=error
+
 # The embedded default: SQLite under ./data, local planner workers, on 127.0.0.1:8000.
 run: $(STAMP) frontend
 	$(VENV)/bin/natprog serve --migrate --demo --host 127.0.0.1 --port 8000
@@ -33,7 +44,22 @@ run: $(STAMP) frontend
 demo: $(STAMP)
 	$(VENV)/bin/natprog demo
 
-test: test-backend test-frontend test-e2e
+# Everything, in three steps (bench/RESULTS.md §18b has the measured times of each part):
+# 1. the installs at once: uv, the two npm ci and apt mostly wait on the network;
+# 2. the backend suite, with the web app's build beside it (its ~30 s of CPU has no test
+#    timing to upset);
+# 3. the frontend's tests, then the end-to-end run, each alone: vitest's jsdom tests and the
+#    e2e performance figures want the machine to themselves, and both already use both cores
+#    (beside the build, on this machine at load 6-9, five jsdom tests hit vitest's 5 s limit).
+# -O keeps each part's output together instead of interleaving pytest's and npm's lines.
+test:
+	$(MAKE) --no-print-directory -j4 -O install
+	$(MAKE) --no-print-directory -j2 -O test-backend frontend
+	$(MAKE) --no-print-directory test-frontend
+	$(MAKE) --no-print-directory test-e2e
+
+# What `make test` needs installed, in parallel (`make -j4 install`).
+install: $(STAMP) frontend/node_modules/.installed e2e/node_modules/.package-lock.json redis deploy-tools
 
 test-backend: $(STAMP) redis deploy-tools
 	$(VENV)/bin/ruff check backend bench
@@ -50,17 +76,21 @@ PYTEST_PARALLEL := -n 2 --dist loadgroup
 test-fast: $(STAMP)
 	cd backend && ../$(PY) -m pytest $(PYTEST_PARALLEL) -m "not postgres and not redis and not e2e and not slow"
 
+# Debian's packages the tests use, the missing ones in one apt-get (two at once, as under
+# make -j, would fight over dpkg's lock): redis-server for the planner-queue tests, caddy and
+# docker-compose for tests/test_deploy.py, chromium for the end-to-end run.
+DEBS := redis-server caddy docker-compose chromium
+tools:
+	@missing=$$(for c in $(DEBS); do command -v $$c >/dev/null || echo $$c; done); \
+	if [ -n "$$missing" ]; then apt-get update -qq && apt-get install -y -qq $$missing >/dev/null; fi
+
 # The planner-queue tests use the Redis at 127.0.0.1:6379 (databases 1-3 and 5; the
-# benchmarks use 4, 6 and 12) and start redis-servers of their own: install Debian's when
-# missing, and start one if none answers.
-redis:
-	command -v redis-server >/dev/null || (apt-get update -qq && apt-get install -y -qq redis-server >/dev/null)
+# benchmarks use 4, 6 and 12) and start redis-servers of their own: start one if none answers.
+redis: tools
 	redis-cli -p 6379 ping >/dev/null 2>&1 || redis-server --port 6379 --save '' --daemonize yes
 
 # tests/test_deploy.py checks docker-compose.yml and the Caddyfile with the real tools.
-deploy-tools:
-	command -v docker-compose >/dev/null || (apt-get update -qq && apt-get install -y -qq docker-compose >/dev/null)
-	command -v caddy >/dev/null || (apt-get update -qq && apt-get install -y -qq caddy >/dev/null)
+deploy-tools: tools
 
 test-frontend: $(STAMP) frontend/node_modules/.installed
 	cd frontend && bash scripts/check-client.sh
@@ -76,8 +106,7 @@ lint-frontend: $(STAMP) frontend/node_modules/.installed
 	cd frontend && npm run typecheck --silent && npm run lint --silent
 
 # End-to-end: the real server on SQLite, driven by Playwright in the system Chromium.
-test-e2e: $(STAMP) frontend
-	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium >/dev/null)
+test-e2e: $(STAMP) frontend tools e2e/node_modules/.package-lock.json
 	bash e2e/run.sh
 
 lint: $(STAMP) lint-frontend

@@ -57,6 +57,12 @@ SLOW = frozenset(
         "tests/jobs/test_stop_report.py",
         "tests/rehearsal/test_agreement.py",
         "tests/api/test_no_model_in_write_lock.py",
+        # The three costliest of test-fast per test (bench/RESULTS.md §18b: 14, 14 and 12 s of
+        # CPU): a simulated table re-run, an app with the real model in its workers, and the
+        # CLI and a server started as processes.
+        "tests/simulation/test_docs_tables.py",
+        "tests/api/test_upstream_errors.py::test_no_path_to_participants_or_the_export_carries_it",
+        "tests/api/test_proposer_refusal.py::test_the_cli_and_the_server_refuse_it_with_one_line",
     }
 )
 
