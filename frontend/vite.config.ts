@@ -25,5 +25,8 @@ export default defineConfig({
     setupFiles: ['./src/test/setup.ts'],
     include: ['src/**/*.test.{ts,tsx}'],
     css: false,
+    // jsdom tests take 0.3-15 s each on a loaded machine: five of them ran past vitest's default
+    // 5 s limit at load 6-9 (bench/RESULTS.md §18b). A hung test still fails, at 30 s.
+    testTimeout: 30_000,
   },
 });
