@@ -25,25 +25,8 @@ ROUTER_MODULES = (
     "natprog.rehearsal.api",
 )
 
-# The participant routes that still answer dicts: being converted by the lead.
-STILL_UNTYPED = {
-    "natprog.api.routes.participant.public_info",
-    "natprog.api.routes.participant.enter",
-    "natprog.api.routes.participant.get_session",
-    "natprog.api.routes.participant.set_phase",
-    "natprog.api.routes.participant.finish",
-    "natprog.api.routes.participant.dp_run",
-    "natprog.api.routes.participant.dp_teach",
-    "natprog.api.routes.participant.submit_job",
-    "natprog.api.routes.participant.get_job",
-    "natprog.api.routes.participant.cancel_job",
-    "natprog.api.routes.participant.suggest_goal",
-    "natprog.api.routes.participant.ui_event",
-    "natprog.api.routes.participant.save_workspace",
-    "natprog.api.routes.participant.heartbeat",
-    "natprog.api.routes.event_batch.ui_event_batch",
-    "natprog.api.routes.event_batch.page_gone",
-}
+# Routes still answering dicts, each being converted: none left (issue 21 item 3).
+STILL_UNTYPED: set[str] = set()
 
 
 def untyped(annotation: Any) -> bool:
@@ -98,6 +81,8 @@ def test_no_route_returns_a_dict_or_any() -> None:
         "natprog.api.routes.rehearsal.clean",
         "natprog.api.routes.health.health",
         "natprog.api.routes.onboarding.comprehension",
+        "natprog.api.routes.participant.get_session",
+        "natprog.api.routes.event_batch.ui_event_batch",
     } <= found.keys()
     bad = sorted(
         f"{name} -> {get_type_hints(route.endpoint).get('return')}"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hmac
 from collections.abc import Callable, Iterator
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, TypeVar
 
 from fastapi import Depends, Header, Request
 from sqlalchemy.orm import Session
@@ -15,6 +15,7 @@ from natprog.db.models import StudySession
 from natprog.db.unit_of_work import checkpoint, keep
 from natprog.study.errors import Unauthorized
 from natprog.study.sessions import access, ending, views
+from natprog.study.sessions.view_models import SessionView
 
 T = TypeVar("T")
 
@@ -86,7 +87,7 @@ class Caller:
 
     async def write_then_view(
         self, work: Callable[[Session, StudySession], T]
-    ) -> tuple[T, dict[str, Any]]:
+    ) -> tuple[T, SessionView]:
         """`write`, then the session's view, for the write routes that answer with it.
 
         On Postgres both run in one thread-pool call and database session, the view read
@@ -98,7 +99,7 @@ class Caller:
             result = await self.write(work)
             return result, await self.view()
 
-        def both(db: Session) -> tuple[T, dict[str, Any]]:
+        def both(db: Session) -> tuple[T, SessionView]:
             session = access.lock(db, self.token)
             result = _ending_overdue(db, work, session)
             checkpoint(db, "what `work` wrote is durable before the view is read")
@@ -117,7 +118,7 @@ class Caller:
             lambda db: work(db, access.by_token_light(db, self.token)), quick=True
         )
 
-    async def view(self) -> dict[str, Any]:
+    async def view(self) -> SessionView:
         """The session's view (`views.view_by_token`: session, config revision and active
         job in one statement)."""
         return await self.services.read(lambda db: views.view_by_token(db, self.token), quick=True)

@@ -123,7 +123,7 @@ def test_the_job_poll_reads_the_job_and_its_place_in_one_statement(
     assert session is not None
     statements.clear()
     view = search_jobs.get(db, session, ids[2])
-    assert (view["queue_position"], view["poll_after_ms"]) == (2, 1000)
+    assert (view.queue_position, view.poll_after_ms) == (2, 1000)
     assert len(statements) == 1, statements
     assert "count(*)" in statements[0].lower()
 
@@ -140,7 +140,7 @@ def test_a_submit_or_cancel_answer_carries_the_place_too(
     db, _ = db_statements
     job = db.get(PlannerJob, job_id)
     assert job is not None
-    assert search_jobs.view(job)["queue_position"] == 1
+    assert search_jobs.view(job).queue_position == 1
 
 
 def test_the_count_is_read_from_the_queue_index(database_url, db_statements) -> None:

@@ -60,8 +60,8 @@ def test_the_session_view_and_export_readme_use_the_currency(database, currency)
         entry = assignment.enter(db, experiment.id, "pid1", "study", "s-1")
         db.commit()
         view = views.view(db, access.by_token(db, entry.token))
-        assert view["currency"] == "GBP"
-        assert "£0.40" in view["consent_text"] and "$" not in view["consent_text"]
+        assert view.currency == "GBP"
+        assert "£0.40" in view.consent_text and "$" not in view.consent_text
         readme = unzip(export_zip(db, experiment.id))["README.md"]
         assert "in GBP (NATPROG_PROLIFIC_CURRENCY" in readme and "£0.40" in readme
     engine.dispose()

@@ -27,7 +27,7 @@ from natprog.api.deps import CallerDep
 from natprog.api.ratelimit import LimitsDep
 from natprog.api.responses.common import PARTICIPANT_AUTH, Ok, errors
 from natprog.api.responses.participant import Heartbeat
-from natprog.api.routes.participant import MAX_EVENT_BYTES
+from natprog.api.routes.participant import MAX_EVENT_BYTES, heartbeat_of
 from natprog.api.schemas import Body
 from natprog.db.models import StudySession
 from natprog.study import events
@@ -81,24 +81,17 @@ def record_batch(db: Session, session: StudySession, items: list[UiEventItem]) -
     responses=errors(401, 409, 422, 429),
     dependencies=PARTICIPANT_AUTH,
 )
-async def ui_event_batch(
-    body: UiEventBatchBody, caller: CallerDep, limits: LimitsDep
-) -> dict[str, Any]:
+async def ui_event_batch(body: UiEventBatchBody, caller: CallerDep, limits: LimitsDep) -> Heartbeat:
     sizes = [len(json.dumps(item.payload)) for item in body.events]
     if max(sizes) > MAX_EVENT_BYTES:
         raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
     for size in sizes:
         limits.take_event(caller.token or "", size)
 
-    def work(db: Session, session: StudySession) -> dict[str, Any]:
+    def work(db: Session, session: StudySession) -> Heartbeat:
         record_batch(db, session, body.events)
         # What a heartbeat answers, so that the page need not send one besides.
-        return {
-            "ok": True,
-            "seconds_left": access.seconds_left(session),
-            "phase": session.phase,
-            "workspace_rev": session.workspace_rev,
-        }
+        return heartbeat_of(session)
 
     return await caller.write(work, scalars_only=True)
 
@@ -109,7 +102,7 @@ async def ui_event_batch(
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def page_gone(caller: CallerDep) -> dict[str, Any]:
+async def page_gone(caller: CallerDep) -> Ok:
     """The page is unloading: hold the slot only a short lease more (activity.page_gone)."""
     await caller.write(activity.page_gone, scalars_only=True)
-    return {"ok": True}
+    return Ok(ok=True)

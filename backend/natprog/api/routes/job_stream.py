@@ -15,17 +15,16 @@ at the stream's next look, on the schedule a poll would have kept (`poll_after_m
 
 from __future__ import annotations
 
-import json
 import time
-from collections.abc import AsyncIterator
-from typing import Any
+from collections.abc import AsyncIterator, Awaitable
 
 from fastapi import APIRouter
 from fastapi.responses import StreamingResponse
 
 from natprog.api.deps import CallerDep, ServicesDep
 from natprog.api.responses.common import PARTICIPANT_AUTH, errors
-from natprog.states import FINAL_JOB
+from natprog.api.responses.participant import JobView
+from natprog.states import FINAL_JOB, JobStatus
 from natprog.study.searches import search_jobs
 
 router = APIRouter(tags=["participant"])
@@ -39,9 +38,9 @@ LOCAL_LOOK_SECONDS = 2.0
 KEEPALIVE = b": keep-alive\n\n"
 
 
-def sse(view: dict[str, Any]) -> bytes:
-    """One server-sent event carrying a job's view."""
-    return b"event: job\ndata: " + json.dumps(view, separators=(",", ":")).encode() + b"\n\n"
+def sse(view: JobView) -> bytes:
+    """One server-sent event carrying a job's view, serialised as the poll's answer is."""
+    return b"event: job\ndata: " + view.model_dump_json().encode() + b"\n\n"
 
 
 @router.get(
@@ -58,7 +57,7 @@ def sse(view: dict[str, Any]) -> bytes:
     dependencies=PARTICIPANT_AUTH,
 )
 async def job_events(job_id: str, caller: CallerDep, services: ServicesDep) -> StreamingResponse:
-    def read() -> Any:
+    def read() -> Awaitable[JobView]:
         return caller.read_light(lambda db, session: search_jobs.get(db, session, job_id))
 
     watch = services.job_events.watch(job_id)
@@ -76,10 +75,10 @@ async def job_events(job_id: str, caller: CallerDep, services: ServicesDep) -> S
         try:
             while True:
                 yield sse(view)
-                if view["status"] in FINAL_JOB or time.monotonic() >= ends:
+                if view.status in FINAL_JOB or time.monotonic() >= ends:
                     return
-                advice = (view["poll_after_ms"] or 250) / 1000
-                look = LOCAL_LOOK_SECONDS if local and view["status"] != "queued" else advice
+                advice = (view.poll_after_ms or 250) / 1000
+                look = LOCAL_LOOK_SECONDS if local and view.status != JobStatus.QUEUED else advice
                 if not await watch.changed(min(look, max(0.0, ends - time.monotonic()))):
                     yield KEEPALIVE  # also finds a page that has gone (the write fails)
                 view = await read()

@@ -9,7 +9,6 @@ a write route answers with is read after the commit (`caller.write_then_view`).
 from __future__ import annotations
 
 import json
-from typing import Any
 
 from fastapi import APIRouter, Request, status
 from sqlalchemy.orm import Session
@@ -21,9 +20,11 @@ from natprog.api.responses.common import PARTICIPANT_AUTH, Ok, errors
 from natprog.api.responses.participant import (
     DPRunResponse,
     DPTeachResponse,
+    EnteredSession,
     EnterResponse,
     Heartbeat,
     JobView,
+    NotEntered,
     PublicInfo,
     SessionView,
     SuggestedGoal,
@@ -60,7 +61,7 @@ MAX_WORKSPACE_BYTES = 200_000
 @router.get(
     "/api/experiments/{experiment_id}/public", response_model=PublicInfo, responses=errors(404, 422)
 )
-async def public_info(experiment_id: str, services: ServicesDep) -> dict[str, Any]:
+async def public_info(experiment_id: str, services: ServicesDep) -> PublicInfo:
     """What the entry page may show before a participant has a session."""
     # Read through `services.read` (one thread-pool call that opens, uses and closes the
     # session), not a yield dependency: FastAPI closes those in another thread-pool call, so
@@ -69,14 +70,14 @@ async def public_info(experiment_id: str, services: ServicesDep) -> dict[str, An
     # 30 s timeout. (A comment, not the docstring: the docstring is the OpenAPI description.)
     experiment = await services.read(lambda db: lifecycle.get(db, experiment_id))
     config = lifecycle.config_of(experiment)
-    return {
-        "id": experiment.id,
-        "status": experiment.status,
-        "session_minutes": config.session_minutes,
-        "bonus_per_goal": config.bonus_per_goal,
-        "currency": services.settings.prolific_currency,
-        "goals_per_generation": config.goals_per_generation,
-    }
+    return PublicInfo(
+        id=experiment.id,
+        status=experiment.status,
+        session_minutes=config.session_minutes,
+        bonus_per_goal=config.bonus_per_goal,
+        currency=services.settings.prolific_currency,
+        goals_per_generation=config.goals_per_generation,
+    )
 
 
 @router.post(
@@ -86,7 +87,7 @@ async def public_info(experiment_id: str, services: ServicesDep) -> dict[str, An
 )
 async def enter(
     experiment_id: str, body: EnterBody, services: ServicesDep, request: Request
-) -> dict[str, Any]:
+) -> EnteredSession | NotEntered:
     # A newcomer to a study published on Prolific takes a slot only once Prolific vouches for
     # its SESSION_ID (asked here, before the write and outside the experiment's lock; 403 if
     # Prolific does not, 503 + Retry-After while it cannot say); a newcomer to any other
@@ -98,16 +99,23 @@ async def enter(
         ),
         locks=[assignment.ExperimentLock(experiment_id)],  # entries queue for it in the loop
     )
-    data: dict[str, Any] = {"status": entry.kind, "message": entry.message}
     if entry.kind == EntryKind.SESSION:
-        data.update(token=entry.token, session_id=entry.session_id, resumed=entry.resumed)
-    else:
-        data.update(
-            retry_after=entry.retry_after,
-            completion_code=entry.completion_code,
-            redirect_url=completion_url(entry.completion_code) if entry.completion_code else None,
+        token, session_id = entry.token, entry.session_id
+        assert token is not None and session_id is not None  # what a session entry carries
+        return EnteredSession(
+            status=EntryKind.SESSION,
+            message=entry.message,
+            token=token,
+            session_id=session_id,
+            resumed=entry.resumed,
         )
-    return data
+    return NotEntered(
+        status=entry.kind,
+        message=entry.message,
+        retry_after=entry.retry_after,
+        completion_code=entry.completion_code,
+        redirect_url=completion_url(entry.completion_code) if entry.completion_code else None,
+    )
 
 
 async def admit(
@@ -143,7 +151,7 @@ async def admit(
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def get_session(caller: ReaderDep) -> dict[str, Any]:
+async def get_session(caller: ReaderDep) -> SessionView:
     return await caller.view()
 
 
@@ -153,7 +161,7 @@ async def get_session(caller: ReaderDep) -> dict[str, Any]:
     responses=errors(401, 422, 429),
     dependencies=PARTICIPANT_AUTH,
 )
-async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> dict[str, Any]:
+async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> Ok:
     size = len(json.dumps(body.payload))
     if size > MAX_EVENT_BYTES:
         raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
@@ -162,7 +170,7 @@ async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> d
         lambda db, session: activity.record_ui_event(db, session, body.kind, body.payload),
         scalars_only=True,
     )
-    return {"ok": True}
+    return Ok(ok=True)
 
 
 @router.put(
@@ -171,18 +179,16 @@ async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> d
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> dict[str, Any]:
+async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> WorkspaceSaved:
     if len(json.dumps(body.workspace)) > MAX_WORKSPACE_BYTES:
         raise Invalid(f"the workspace is over {MAX_WORKSPACE_BYTES // 1000} kB")
 
-    def work(db: Session, session: StudySession) -> dict[str, Any]:
+    def work(db: Session, session: StudySession) -> WorkspaceSaved:
         rev = activity.save_workspace(db, session, body.workspace, body.base_rev)
         # What a heartbeat answers too: the save kept the lease, so the page skips one.
-        return {
-            "workspace_rev": rev,
-            "seconds_left": access.seconds_left(session),
-            "phase": session.phase,
-        }
+        return WorkspaceSaved(
+            workspace_rev=rev, seconds_left=access.seconds_left(session), phase=session.phase
+        )
 
     return await caller.write(work, scalars_only=True)
 
@@ -193,18 +199,23 @@ async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> dict[str, An
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def heartbeat(caller: CallerDep) -> dict[str, Any]:
+async def heartbeat(caller: CallerDep) -> Heartbeat:
     return await caller.write(_heartbeat, scalars_only=True)
 
 
-def _heartbeat(db: Session, session: StudySession) -> dict[str, Any]:
+def _heartbeat(db: Session, session: StudySession) -> Heartbeat:
     activity.heartbeat(db, session)
-    return {
-        "ok": True,
-        "seconds_left": access.seconds_left(session),
-        "phase": session.phase,
-        "workspace_rev": session.workspace_rev,
-    }
+    return heartbeat_of(session)
+
+
+def heartbeat_of(session: StudySession) -> Heartbeat:
+    """What a heartbeat answers (and an event batch, which keeps the lease as one does)."""
+    return Heartbeat(
+        ok=True,
+        seconds_left=access.seconds_left(session),
+        phase=session.phase,
+        workspace_rev=session.workspace_rev,
+    )
 
 
 @router.post(
@@ -213,7 +224,7 @@ def _heartbeat(db: Session, session: StudySession) -> dict[str, Any]:
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def set_phase(body: PhaseBody, caller: CallerDep) -> dict[str, Any]:
+async def set_phase(body: PhaseBody, caller: CallerDep) -> SessionView:
     _, view = await caller.write_then_view(
         lambda db, session: phases.advance(db, session, body.phase, body.agree)
     )
@@ -226,7 +237,7 @@ async def set_phase(body: PhaseBody, caller: CallerDep) -> dict[str, Any]:
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def finish(body: FinishBody, caller: CallerDep) -> dict[str, Any]:
+async def finish(body: FinishBody, caller: CallerDep) -> SessionView:
     return await caller.write(lambda db, session: phases.finish(db, session, body.answers))
 
 
@@ -236,11 +247,17 @@ async def finish(body: FinishBody, caller: CallerDep) -> dict[str, Any]:
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def dp_run(body: ProgramBody, caller: CallerDep) -> dict[str, Any]:
+async def dp_run(body: ProgramBody, caller: CallerDep) -> DPRunResponse:
     result, view = await caller.write_then_view(
         lambda db, session: dp.dp_run(db, session, body.program)
     )
-    return {**result, "session": view}
+    return DPRunResponse(
+        ok=result.ok,
+        actions=result.actions,
+        failure=result.failure,
+        built=result.built,
+        session=view,
+    )
 
 
 @router.post(
@@ -249,11 +266,11 @@ async def dp_run(body: ProgramBody, caller: CallerDep) -> dict[str, Any]:
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def dp_teach(body: TeachBody, caller: CallerDep) -> dict[str, Any]:
+async def dp_teach(body: TeachBody, caller: CallerDep) -> DPTeachResponse:
     macro, view = await caller.write_then_view(
         lambda db, session: dp.dp_teach(db, session, body.name, body.program)
     )
-    return {"macro": macro, "session": view}
+    return DPTeachResponse(macro=macro, session=view)
 
 
 @router.post(
@@ -263,7 +280,7 @@ async def dp_teach(body: TeachBody, caller: CallerDep) -> dict[str, Any]:
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) -> dict[str, Any]:
+async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) -> JobView:
     # The library's hints are scored by the model before the write, in a thread of their own:
     # inside it the model (seconds for a large library the first time) held the session's
     # lock, and on SQLite the write gate every participant's writes queue on. The write only
@@ -281,7 +298,7 @@ async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) ->
         if scores is not None and texts:
             scores.scores.update(await run_in_threadpool(services.similarity, scores.hint, texts))
 
-        def work(db: Session, session: StudySession) -> dict[str, Any]:
+        def work(db: Session, session: StudySession) -> JobView:
             job = search_jobs.submit(
                 db,
                 services.runner,
@@ -305,7 +322,7 @@ async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) ->
     responses=errors(401, 404, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def get_job(job_id: str, caller: CallerDep) -> dict[str, Any]:
+async def get_job(job_id: str, caller: CallerDep) -> JobView:
     # The most frequent request under load: the session is read without its JSON state and
     # workspace (a comment: the docstring is the OpenAPI description).
     return await caller.read_light(lambda db, session: search_jobs.get(db, session, job_id))
@@ -317,7 +334,7 @@ async def get_job(job_id: str, caller: CallerDep) -> dict[str, Any]:
     responses=errors(401, 404, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def cancel_job(job_id: str, caller: CallerDep, services: ServicesDep) -> dict[str, Any]:
+async def cancel_job(job_id: str, caller: CallerDep, services: ServicesDep) -> JobView:
     # A running search's cancel is recorded as the job's outcome at once, unless the runner's
     # workers record it themselves (RQ's do, the moment it reaches them): with the local pool
     # it was final only when the search process, niced and on busy cores, had seen its flag
@@ -327,19 +344,21 @@ async def cancel_job(job_id: str, caller: CallerDep, services: ServicesDep) -> d
     # it). A comment, not the docstring: the docstring is the OpenAPI description.
     record = not getattr(services.runner, "records_cancels", False)
 
-    def work(db: Session, session: StudySession) -> dict[str, Any]:
+    def work(db: Session, session: StudySession) -> search_jobs.Cancelled:
         ours = job_id in services.runner.active()  # before the cancel: it may end at once
-        view = search_jobs.cancel(db, services.runner, session, job_id)
-        if record and ours and view["status"] == JobStatus.RUNNING and view["cancel_requested"]:
-            seconds = round(float(view.get("elapsed") or 0.0), 3)
+        answer = search_jobs.cancel(db, services.runner, session, job_id)
+        view = answer.view
+        if record and ours and view.status == JobStatus.RUNNING and view.cancel_requested:
+            seconds = round(view.elapsed, 3)
             cancelled = JobOutcome(job_id, JobStatus.CANCELLED, None, None, None, seconds)
             outcomes.apply_outcome(db, cancelled)
-            view = search_jobs.get(db, session, job_id)
-        return view
+            # The outcome recorded here is the answer (the runner's, after the commit, is not).
+            return search_jobs.Cancelled(search_jobs.get(db, session, job_id))
+        return answer
 
-    view = await caller.write(work)
+    answer = await caller.write(work)
     services.job_events.notify(job_id)  # committed: the job's streams show it now
-    return view
+    return answer.view
 
 
 @router.post(
@@ -348,18 +367,19 @@ async def cancel_job(job_id: str, caller: CallerDep, services: ServicesDep) -> d
     responses=errors(401, 409, 422),
     dependencies=PARTICIPANT_AUTH,
 )
-async def suggest_goal(body: HintBody, caller: CallerDep, services: ServicesDep) -> dict[str, Any]:
+async def suggest_goal(body: HintBody, caller: CallerDep, services: ServicesDep) -> SuggestedGoal:
     """The item whose name is most like the hint, for a search problem given without a goal.
     The model runs before the session is locked: no write waits for it."""
     await caller.read(lambda _db, session: ending.require_active(session))
     goal = await run_in_threadpool(_suggest, body.hint, services.settings.embeddings)
 
-    def work(db: Session, session: StudySession) -> dict[str, Any]:
+    def work(db: Session, session: StudySession) -> SuggestedGoal:
         ending.require_active(session)
         access.touch(session)
-        payload = {"hint": body.hint, "goal": goal}
-        events.log(db, session.experiment_id, "goal_suggested", payload, session)
-        return payload
+        events.log(
+            db, session.experiment_id, "goal_suggested", {"hint": body.hint, "goal": goal}, session
+        )
+        return SuggestedGoal(goal=goal, hint=body.hint)
 
     return await caller.write(work)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import secrets
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy import ColumnElement, bindparam, case, func, or_, select
@@ -23,6 +24,7 @@ from natprog.states import ACTIVE_JOB, FINAL_JOB, JobStatus
 from natprog.study import events, library_store
 from natprog.study.errors import Conflict, Invalid, NotFound, Unavailable
 from natprog.study.searches import job_holders
+from natprog.study.searches.view_models import JobView, PlanResultView
 from natprog.study.sessions.access import (
     active_job,
     config_for,
@@ -271,45 +273,56 @@ def _read(db: Session, session: StudySession, job_id: str) -> tuple[PlannerJob, 
     return row[0], row[1]
 
 
-def view(job: PlannerJob) -> dict[str, Any]:
+def view(job: PlannerJob) -> JobView:
     """The job as the app sees it, its place in the queue counted in the job's own database
     session when it is queued (after a submit or a cancel)."""
     db = object_session(job)
     return _view(job, queue_position(db, job) if db is not None else None)
 
 
-def _view(job: PlannerJob, position: int | None) -> dict[str, Any]:
+def _view(job: PlannerJob, position: int | None) -> JobView:
     if job.status != JobStatus.QUEUED:
         position = None
     end = job.finished_at or utcnow()
-    data: dict[str, Any] = {
-        "id": job.id,
-        "status": job.status,
-        "goal": job.goal,
-        "hint": job.hint,
-        "elapsed": round((end - job.created_at).total_seconds(), 3),
-        "queued_seconds": None
+    final = job.status in FINAL
+    return JobView(
+        id=job.id,
+        status=job.status,
+        goal=job.goal,
+        hint=job.hint,
+        elapsed=round((end - job.created_at).total_seconds(), 3),
+        queued_seconds=None
         if job.started_at is None
         else round((job.started_at - job.created_at).total_seconds(), 3),
-        "cancel_requested": job.cancel_requested,
-        "queue_position": position,
-        "poll_after_ms": poll_after_ms(job.status, position, job.cancel_requested),
-    }
-    if job.status in FINAL:
-        data["result"] = job.result
-        data["error"] = job.error
-    return data
+        cancel_requested=job.cancel_requested,
+        queue_position=position,
+        poll_after_ms=poll_after_ms(job.status, position, job.cancel_requested),
+        # The stored outcome (the worker's JSON) is validated into its model: it is data read
+        # back, not a value built here.
+        result=None
+        if not final or job.result is None
+        else PlanResultView.model_validate(job.result),
+        error=job.error if final else None,
+    )
 
 
-def get(db: Session, session: StudySession, job_id: str) -> dict[str, Any]:
+def get(db: Session, session: StudySession, job_id: str) -> JobView:
     return _view(*_read(db, session, job_id))
 
 
-def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -> dict[str, Any]:
+@dataclass
+class Cancelled:
+    """What a cancel answers: the job's view, replaced after the commit if the runner
+    finished the job at once when told (so read `view` once the write has returned)."""
+
+    view: JobView
+
+
+def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -> Cancelled:
     """Ask for a job to stop. A job whose holder is gone (its heartbeat is stale) is finished
     at once: nobody else would ever finish it. The runner is told after the commit."""
     job = _job(db, session, job_id)
-    answer: dict[str, Any] = {}
+    answer = Cancelled(view(job))
     if job.status in ACTIVE_JOB and not job.cancel_requested:
         job.cancel_requested = True
         touch(session)
@@ -326,12 +339,12 @@ def cancel(db: Session, runner: JobRunner, session: StudySession, job_id: str) -
             queued job from its queue, or stops the search."""
             if runner.cancel(job.id):
                 db.refresh(job)  # a runner may finish a job at once (in its own session)
-                answer.update(view(job))
+                answer.view = view(job)
 
         after_commit(db, tell_runner)
     if job_holders.is_orphan(job, job_holders.STALE):
         job_holders.record_final(
             db, job, JobStatus.CANCELLED, "cancelled: the process running it had stopped"
         )
-    answer.update(view(job))
+    answer.view = view(job)
     return answer

@@ -3,8 +3,6 @@ teaching a macro to the chain's library."""
 
 from __future__ import annotations
 
-from typing import Any
-
 from sqlalchemy.orm import Session
 
 from natprog.craftlite import State
@@ -15,6 +13,7 @@ from natprog.study.errors import Conflict, Invalid
 from natprog.study.sessions import limits
 from natprog.study.sessions.access import config_for, context_for, record_built, touch
 from natprog.study.sessions.ending import require_task
+from natprog.study.sessions.view_models import DPFailure, DPRunResult, TaughtMacro
 from natprog.systems import DPError, DPLibrary
 
 MAX_PROGRAM_STEPS = 200
@@ -45,7 +44,7 @@ def _dp_library(db: Session, session: StudySession, *, shared: bool = False) -> 
     return library
 
 
-def dp_run(db: Session, session: StudySession, program: list[str]) -> dict[str, Any]:
+def dp_run(db: Session, session: StudySession, program: list[str]) -> DPRunResult:
     """Run a DP program atomically on the session's state; a failure changes nothing."""
     require_task(session)
     steps = check_program(program)
@@ -67,21 +66,21 @@ def dp_run(db: Session, session: StudySession, program: list[str]) -> dict[str, 
         keep(db, "a failed run is counted and logged")
         raise Invalid(str(err)) from None
     built: list[str] = []
-    failure = None
+    failure: DPFailure | None = None
     if result.ok:
         session.state = result.state.to_json()
         built = record_built(session, ctx, before, result.state)
     else:
         f = result.failure
         assert f is not None
-        failure = {
-            "step": f.step,
-            "step_text": f.step_text,
-            "action": f.action,
-            "action_text": f.action_text,
-            "reason": f.reason,
-            "message": f.message(),
-        }
+        failure = DPFailure(
+            step=f.step,
+            step_text=f.step_text,
+            message=f.message(),
+            action=f.action,
+            action_text=f.action_text,
+            reason=f.reason,
+        )
     events.log(
         db,
         session.experiment_id,
@@ -90,15 +89,15 @@ def dp_run(db: Session, session: StudySession, program: list[str]) -> dict[str, 
             "program": steps,
             "ok": result.ok,
             "actions": len(result.actions),
-            "failure": failure,
+            "failure": None if failure is None else failure.model_dump(),
             "built": built,
         },
         session,
     )
-    return {"ok": result.ok, "actions": result.actions, "failure": failure, "built": built}
+    return DPRunResult(ok=result.ok, actions=result.actions, failure=failure, built=built)
 
 
-def dp_teach(db: Session, session: StudySession, name: str, program: list[str]) -> dict[str, Any]:
+def dp_teach(db: Session, session: StudySession, name: str, program: list[str]) -> TaughtMacro:
     require_task(session)
     steps = check_program(program)
     library = _dp_library(db, session)
@@ -129,4 +128,4 @@ def dp_teach(db: Session, session: StudySession, name: str, program: list[str]) 
         session,
     )
     events.log(db, session.experiment_id, "library_add", {"entries": [row.entry]}, session)
-    return {"name": macro.name, "steps": list(macro.steps), "id": row.id}
+    return TaughtMacro(name=macro.name, steps=list(macro.steps), id=row.id)

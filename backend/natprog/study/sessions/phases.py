@@ -18,20 +18,24 @@ from natprog.study import events, library_store
 from natprog.study.errors import Conflict, Invalid
 from natprog.study.sessions.access import active_job, config_for, touch
 from natprog.study.sessions.ending import abandon, require_active
+from natprog.study.sessions.view_models import ComprehensionResult, SessionView, TutorialProgress
 from natprog.study.sessions.views import PROGRESS_EVENT, view
 
 PHASES = tuple(Phase)
 
 
-def save_progress(db: Session, session: StudySession, step: int, checking: bool) -> dict[str, Any]:
+def save_progress(
+    db: Session, session: StudySession, step: int, checking: bool
+) -> TutorialProgress:
     """Record where the participant is in the instructions (an event: the latest one is the
     progress), so that a refresh resumes there instead of at step 1."""
     require_active(session)
     if session.phase != Phase.INSTRUCTIONS:
         raise Conflict(f"progress is saved during the instructions (phase: {session.phase})")
-    progress = {"step": step, "checking": checking}
-    events.log(db, session.experiment_id, PROGRESS_EVENT, progress, session)
-    return progress
+    events.log(
+        db, session.experiment_id, PROGRESS_EVENT, {"step": step, "checking": checking}, session
+    )
+    return TutorialProgress(step=step, checking=checking)
 
 
 NEXT = {
@@ -83,7 +87,7 @@ def decline(db: Session, session: StudySession) -> StudySession:
 
 def check_comprehension(
     db: Session, session: StudySession, answers: dict[str, int]
-) -> dict[str, Any]:
+) -> ComprehensionResult:
     """Score one attempt at the comprehension check. Passing opens the task; failing the last
     allowed attempt screens the participant out (own code) and frees the slot."""
     require_active(session)
@@ -96,7 +100,7 @@ def check_comprehension(
     if not config.comprehension:
         raise Conflict("this experiment has no comprehension check")
     if session.comprehension_passed:
-        return {"passed": True, "wrong": [], "attempts_left": 0, "screened_out": False}
+        return ComprehensionResult(passed=True, wrong=[], attempts_left=0, screened_out=False)
     known = {q.id: q for q in config.comprehension}
     unknown = sorted(set(answers) - set(known))
     if unknown:
@@ -129,10 +133,12 @@ def check_comprehension(
     screened = not passed and left == 0
     if screened:  # in the same transaction as the attempt
         abandon(db, session, "failed the comprehension check", "screened_out")
-    return {"passed": passed, "wrong": wrong, "attempts_left": left, "screened_out": screened}
+    return ComprehensionResult(
+        passed=passed, wrong=wrong, attempts_left=left, screened_out=screened
+    )
 
 
-def finish(db: Session, session: StudySession, answers: dict[str, Any]) -> dict[str, Any]:
+def finish(db: Session, session: StudySession, answers: dict[str, Any]) -> SessionView:
     """Answer the questionnaire: the session completes, its library additions are committed,
     and the participant gets the completion code and Prolific's redirect URL."""
     if session.phase == Phase.DONE:

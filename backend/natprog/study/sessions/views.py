@@ -3,8 +3,9 @@ study's texts with their placeholders filled, and where the session stands."""
 
 from __future__ import annotations
 
-from datetime import timedelta
-from typing import Any
+from collections.abc import Callable
+from datetime import datetime, timedelta
+from typing import Any, TypedDict
 
 from sqlalchemy import and_, bindparam, select
 from sqlalchemy.orm import Session
@@ -27,7 +28,20 @@ from natprog.study.sessions.access import (
     with_rev,
 )
 from natprog.study.sessions.ending import ENDED, end_code
-from natprog.systems import entry_key
+from natprog.study.sessions.view_models import (
+    ActiveJobRef,
+    CallStep,
+    ComprehensionItem,
+    DPMacroView,
+    DSProgramView,
+    GoalView,
+    LibraryItem,
+    NPDecompositionView,
+    SessionView,
+    SubProblemStep,
+    TutorialProgress,
+)
+from natprog.systems import DPLibrary, DSLibrary, Library, entry_key
 
 _VIEW_BY_TOKEN = (
     with_rev(PlannerJob.id, PlannerJob.status, PlannerJob.goal)
@@ -42,7 +56,7 @@ _VIEW_BY_TOKEN = (
 
 def library_view(
     library: library_store.Shared, rows: list[library_store.Placed], session: StudySession
-) -> list[dict[str, Any]]:
+) -> list[LibraryItem]:
     """The library as the participant's library browser lists it, oldest first, each
     interaction once. The library itself is a multiset (NP scores a decomposition by how often
     it was learnt), but a browser listing the same entry four times, and a count that
@@ -50,23 +64,57 @@ def library_view(
     call to a repeat read as a call to its first copy) are one row, the oldest, "yours" if the
     participant taught any copy. `position` stays the entry's place in the library, which
     DS calls name; the listing's length is the session view's `library_size`."""
-    listed: list[dict[str, Any]] = []
-    by_key: dict[str, dict[str, Any]] = {}
+    listed: list[LibraryItem] = []
+    by_key: dict[str, LibraryItem] = {}
     first_of: dict[int, int] = {}  # library position -> position of the row that lists it
+    make = _item_of(library.library)
     for i, (row, entry) in enumerate(zip(rows, library.entries, strict=True)):
         shown = _calls_to_first_copies(entry, first_of)
         key = entry_key(shown)
         kept = by_key.get(key)
         mine = row.session_id == session.id
         if kept is not None:
-            first_of[i] = kept["position"]
-            kept["mine"] = kept["mine"] or mine
+            first_of[i] = kept.position
+            kept.mine = kept.mine or mine
             continue
         first_of[i] = i
-        item = {"id": row.id, "position": i, "generation": row.generation, "mine": mine, **shown}
+        item = make(Listed(id=row.id, position=i, generation=row.generation, mine=mine), shown)
         by_key[key] = item
         listed.append(item)
     return listed
+
+
+class Listed(TypedDict):
+    """What the listing adds to an entry: its row, its place, whose it is."""
+
+    id: int
+    position: int
+    generation: int
+    mine: bool
+
+
+def _dp_item(at: Listed, entry: dict[str, Any]) -> LibraryItem:
+    return DPMacroView(**at, name=entry["name"], steps=entry["steps"])
+
+
+def _ds_item(at: Listed, entry: dict[str, Any]) -> LibraryItem:
+    steps = [CallStep(call=s["call"]) if isinstance(s, dict) else s for s in entry["steps"]]
+    return DSProgramView(**at, goal=entry["goal"], hint=entry["hint"], steps=steps)
+
+
+def _np_item(at: Listed, entry: dict[str, Any]) -> LibraryItem:
+    steps = [
+        SubProblemStep(goal=s["goal"], hint=s["hint"]) if isinstance(s, dict) else s
+        for s in entry["steps"]
+    ]
+    return NPDecompositionView(**at, goal=entry["goal"], hint=entry["hint"], steps=steps)
+
+
+def _item_of(library: Library) -> Callable[[Listed, dict[str, Any]], LibraryItem]:
+    """How an entry (`Shared.entries`' JSON) of this kind of library is listed."""
+    if isinstance(library, DPLibrary):
+        return _dp_item
+    return _ds_item if isinstance(library, DSLibrary) else _np_item
 
 
 def _calls_to_first_copies(entry: dict[str, Any], first_of: dict[int, int]) -> dict[str, Any]:
@@ -86,7 +134,7 @@ def _calls_to_first_copies(entry: dict[str, Any], first_of: dict[int, int]) -> d
     }
 
 
-def view_by_token(db: Session, token: str | None) -> dict[str, Any]:
+def view_by_token(db: Session, token: str | None) -> SessionView:
     """`view` of the caller's session (`by_token`'s 401s), its active job read in the
     statement that reads the session and its config revision: two statements in all (that
     one and the library's row ids) when this process has the config and library parsed."""
@@ -96,14 +144,14 @@ def view_by_token(db: Session, token: str | None) -> dict[str, Any]:
     if row is None:
         raise Unauthorized("unknown participant token")
     session = note_rev(db, row[0], row[1])
-    job = None if row[2] is None else {"id": row[2], "status": row[3], "goal": row[4]}
+    job = None if row[2] is None else ActiveJobRef(id=row[2], status=row[3], goal=row[4])
     return view(db, session, job)
 
 
 _UNREAD: Any = object()
 
 
-def view(db: Session, session: StudySession, job: Any = _UNREAD) -> dict[str, Any]:
+def view(db: Session, session: StudySession, job: ActiveJobRef | None = _UNREAD) -> SessionView:
     """Everything the participant app shows, from the server's point of view; `job`, the
     active job's id, status and goal (or None), when the caller has read it already."""
     config = config_for(db, session)
@@ -116,41 +164,39 @@ def view(db: Session, session: StudySession, job: Any = _UNREAD) -> dict[str, An
         job = (
             None
             if active is None
-            else {"id": active.id, "status": active.status, "goal": active.goal}
+            else ActiveJobRef(id=active.id, status=active.status, goal=active.goal)
         )
-    data: dict[str, Any] = {
-        "session_id": session.id,
-        "status": session.status,
-        "phase": session.phase,
-        "mode": session.condition,
-        "generation": session.generation,
-        "goals": [{"item": g, "built": g in session.built} for g in ctx.goals],
-        "score": len(session.built),
-        "inventory": state.inventory(),
-        "slots": state.slot_names(),
-        "seconds_left": seconds_left(session),
-        "session_seconds": config.session_seconds,
-        "task_ends_at": None if session.task_ends_at is None else session.task_ends_at.isoformat(),
-        "recipe_book": ctx.book.recipes(),
-        "library": listed,
-        "library_size": len(listed),  # the badge counts what the browser lists
-        "job": job,
-        "submissions": session.submissions,
-        "questions": [q.model_dump() for q in config.questions],
-        "bonus_per_goal": config.bonus_per_goal,
-        "currency": current_currency(),
-        "solver_timeout": config.solver_timeout,
-        "workspace": session.workspace,
-        "workspace_rev": session.workspace_rev,
-    }
-    data.update(study_text(config))
-    data.update(phase_view(session, config))
-    data["tutorial_progress"] = tutorial_progress(db, session)
     code = end_code(session, config)
-    if code is not None:
-        data["completion_code"] = code
-        data["redirect_url"] = completion_url(code)
-    return data
+    return SessionView(
+        **study_text(config),
+        **phase_view(session, config),
+        session_id=session.id,
+        status=session.status,
+        phase=session.phase,
+        goals=[GoalView(item=g, built=g in session.built) for g in ctx.goals],
+        score=len(session.built),
+        mode=session.condition,
+        generation=session.generation,
+        inventory=state.inventory(),
+        slots=state.slot_names(),
+        seconds_left=seconds_left(session),
+        session_seconds=config.session_seconds,
+        task_ends_at=session.task_ends_at,
+        recipe_book=ctx.book.recipes(),
+        library=listed,
+        library_size=len(listed),  # the badge counts what the browser lists
+        job=job,
+        submissions=session.submissions,
+        questions=config.questions,
+        bonus_per_goal=config.bonus_per_goal,
+        currency=current_currency(),
+        solver_timeout=config.solver_timeout,
+        workspace=session.workspace,
+        workspace_rev=session.workspace_rev,
+        completion_code=code,
+        redirect_url=None if code is None else completion_url(code),
+        tutorial_progress=tutorial_progress(db, session),
+    )
 
 
 def fill(text: str, config: ExperimentConfig, currency: str | None = None) -> str:
@@ -170,50 +216,76 @@ def fill(text: str, config: ExperimentConfig, currency: str | None = None) -> st
     return text
 
 
-def study_text(config: ExperimentConfig) -> dict[str, Any]:
+class StudyText(TypedDict):
+    """The experimenter's texts as the session view shows them (`study_text`)."""
+
+    consent_text: str
+    ethics_reference: str
+    contact: str
+    data_retention: str
+    instructions_text: str
+    comprehension: list[ComprehensionItem]
+    comprehension_attempts: int
+
+
+def study_text(config: ExperimentConfig) -> StudyText:
     """The experimenter's consent and instructions (Markdown) and the comprehension check,
     without its answers."""
-    return {
-        "consent_text": fill(config.consent_text, config),
-        "ethics_reference": config.ethics_reference,
-        "contact": config.contact,
-        "data_retention": config.data_retention,
-        "instructions_text": fill(config.instructions_text, config),
-        "comprehension": [
-            {"id": q.id, "text": q.text, "options": q.options} for q in config.comprehension
+    return StudyText(
+        consent_text=fill(config.consent_text, config),
+        ethics_reference=config.ethics_reference,
+        contact=config.contact,
+        data_retention=config.data_retention,
+        instructions_text=fill(config.instructions_text, config),
+        comprehension=[
+            ComprehensionItem(id=q.id, text=q.text, options=q.options) for q in config.comprehension
         ],
-        "comprehension_attempts": config.comprehension_attempts,
-    }
+        comprehension_attempts=config.comprehension_attempts,
+    )
 
 
-def phase_view(session: StudySession, config: ExperimentConfig) -> dict[str, Any]:
+class Standing(TypedDict):
+    """Where a session stands, as the session view shows it (`phase_view`)."""
+
+    end_reason: str | None
+    ended_message: str | None
+    deadline_at: datetime | None
+    deadline_phase: str | None
+    deadline_seconds: float | None
+    comprehension_passed: bool
+    comprehension_attempts_left: int
+    pilot: bool
+    time_up: bool
+
+
+def phase_view(session: StudySession, config: ExperimentConfig) -> Standing:
     """Where the session stands: its deadline, why it ended, the comprehension check."""
     deadline = (
         deadlines.current(session, config) if session.status == SessionStatus.ACTIVE else None
     )
-    return {
-        "end_reason": session.end_reason,
-        "ended_message": None
+    return Standing(
+        end_reason=session.end_reason,
+        ended_message=None
         if session.status != SessionStatus.ABANDONED
         else ENDED.get(session.end_reason or "lease", ENDED["lease"]),
-        "deadline_at": None if deadline is None else deadline.at.isoformat(),
-        "deadline_phase": None if deadline is None else deadline.phase,
-        "deadline_seconds": None
+        deadline_at=None if deadline is None else deadline.at,
+        deadline_phase=None if deadline is None else deadline.phase,
+        deadline_seconds=None
         if deadline is None
         else max(0.0, (deadline.at - utcnow()).total_seconds()),
-        "comprehension_passed": session.comprehension_passed or not config.comprehension,
-        "comprehension_attempts_left": max(
+        comprehension_passed=session.comprehension_passed or not config.comprehension,
+        comprehension_attempts_left=max(
             0, config.comprehension_attempts - session.comprehension_attempts
         ),
-        "pilot": session.pilot,
-        "time_up": time_ran_out(session),
-    }
+        pilot=session.pilot,
+        time_up=time_ran_out(session),
+    )
 
 
 PROGRESS_EVENT = "tutorial_progress"
 
 
-def tutorial_progress(db: Session, session: StudySession) -> dict[str, Any] | None:
+def tutorial_progress(db: Session, session: StudySession) -> TutorialProgress | None:
     """The latest saved progress through the instructions, while the session is in them."""
     if session.phase != Phase.INSTRUCTIONS or session.status != SessionStatus.ACTIVE:
         return None
@@ -225,7 +297,7 @@ def tutorial_progress(db: Session, session: StudySession) -> dict[str, Any] | No
     )
     if not isinstance(payload, dict) or not isinstance(payload.get("step"), int):
         return None
-    return {"step": payload["step"], "checking": bool(payload.get("checking"))}
+    return TutorialProgress(step=payload["step"], checking=bool(payload.get("checking")))
 
 
 def time_ran_out(session: StudySession) -> bool:

@@ -18,6 +18,7 @@ from natprog.study.config import DEFAULT_COMPREHENSION, ExperimentConfig
 from natprog.study.errors import Conflict, Invalid
 from natprog.study.experiments import assignment, lifecycle, pilot, slots
 from natprog.study.sessions import access, activity, dp, ending, phases, sweeper, views
+from natprog.study.sessions.view_models import ComprehensionResult
 from tests.dbs import backends, clear, fresh_database
 
 CODES = dict(
@@ -95,7 +96,7 @@ def test_a_heartbeat_never_holds_consent_past_its_deadline(factory) -> None:
         assert (s.status, s.end_reason) == ("abandoned", "timed_out")
         assert _slot(db, s).status == "open"
         view = views.view(db, s)
-        assert view["completion_code"] == "TIME0001"
+        assert view.completion_code == "TIME0001"
         assert _abandoned_reasons(db, s) == [
             {"reason": "deadline passed: consent", "end_reason": "timed_out"}
         ]
@@ -147,7 +148,7 @@ def test_the_absolute_deadline_caps_every_phase(factory) -> None:
         phases.advance(db, s, "instructions", agree=True)
         phases.advance(db, s, "task")
         view = views.view(db, s)
-        assert view["deadline_phase"] == "absolute"
+        assert view.deadline_phase == "absolute"
         _back(db, s, 12.5, "created_at")
         assert sweeper.expire_leases(db) == 1
         db.refresh(s)
@@ -162,8 +163,8 @@ def test_declining_consent_frees_the_slot_at_once_with_its_own_code(factory) -> 
         assert (s.status, s.end_reason) == ("abandoned", "declined")
         assert _slot(db, s).status == "open"
         view = views.view(db, s)
-        assert view["completion_code"] == "DECL0001"
-        assert view["redirect_url"].endswith("cc=DECL0001")
+        assert view.completion_code == "DECL0001"
+        assert view.redirect_url is not None and view.redirect_url.endswith("cc=DECL0001")
         # coming back with the same link shows the decline code again, not a new place
         again = assignment.enter(db, experiment.id, "p1", "study", "s-p1")
         assert (again.kind, again.completion_code) == ("expired", "DECL0001")
@@ -209,16 +210,13 @@ def test_the_comprehension_check_gates_the_task_and_screens_out_after_the_last_a
         with pytest.raises(Invalid):
             phases.check_comprehension(db, s, {"bonus": 0, "craft": 9})  # no option 9
         first = phases.check_comprehension(db, s, {"bonus": 1, "craft": 0})
-        assert first == {
-            "passed": False,
-            "wrong": ["bonus"],
-            "attempts_left": 1,
-            "screened_out": False,
-        }
+        assert first == ComprehensionResult(
+            passed=False, wrong=["bonus"], attempts_left=1, screened_out=False
+        )
         second = phases.check_comprehension(db, s, {"bonus": 2, "craft": 1})
-        assert second["screened_out"] and second["attempts_left"] == 0
+        assert second.screened_out and second.attempts_left == 0
         assert (s.status, s.end_reason) == ("abandoned", "screened_out")
-        assert views.view(db, s)["completion_code"] == "SCRN0001"
+        assert views.view(db, s).completion_code == "SCRN0001"
         assert _slot(db, s).status == "open"
         attempts = db.scalars(
             select(Event.payload).where(Event.session_id == s.id, Event.kind == "comprehension")
@@ -229,7 +227,7 @@ def test_the_comprehension_check_gates_the_task_and_screens_out_after_the_last_a
         assert passer.slot_id == s.slot_id  # the slot went to the next person
         phases.advance(db, passer, "instructions", agree=True)
         result = phases.check_comprehension(db, passer, {"bonus": 0, "craft": 0})
-        assert result["passed"]
+        assert result.passed
         phases.advance(db, passer, "task")
         assert passer.phase == "task"
 
@@ -252,7 +250,7 @@ def test_a_pilot_walks_the_flow_without_a_slot_or_library_additions(factory) -> 
         phases.advance(db, preview, "questionnaire")
         done = phases.finish(db, preview, {})
         # a preview earns no Prolific code (nor a redirect to Prolific with one)
-        assert done.get("completion_code") is None and done["pilot"] is True
+        assert done.completion_code is None and done.pilot is True
         assert _slot(db, preview).status == "open"  # still the first real participant's
         statuses = db.scalars(
             select(LibraryEntry.status).where(LibraryEntry.session_id == preview.id)
@@ -381,11 +379,11 @@ def test_the_view_says_when_the_task_time_ran_out(factory) -> None:
         phases.advance(db, early, "instructions", agree=True)
         phases.advance(db, early, "task")
         phases.advance(db, early, "questionnaire")  # "I'm done" with time left
-        assert views.view(db, early)["time_up"] is False
+        assert views.view(db, early).time_up is False
 
         late = _enter(db, experiment, "p2")
         phases.advance(db, late, "instructions", agree=True)
         phases.advance(db, late, "task")
         _back(db, late, 10.5, "task_started_at", "task_ends_at")  # the 10 minutes are over
         phases.advance(db, late, "questionnaire")
-        assert views.view(db, late)["time_up"] is True
+        assert views.view(db, late).time_up is True
