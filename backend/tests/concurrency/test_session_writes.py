@@ -6,13 +6,15 @@ SQLite and on Postgres, and checks that what was acknowledged is what the databa
 
 from __future__ import annotations
 
+from datetime import timedelta
+
 from sqlalchemy import select
 
 from natprog.db import make_engine, session_factory
 from natprog.db.models import Event, PlannerJob, Slot, StudySession, utcnow
 from natprog.db.unit_of_work import UnitOfWork, run
 from natprog.study.sessions import sweeper
-from tests.api.test_participant import dp_program, seed_library, set_session
+from tests.api.test_participant import dp_program, seed_library
 from tests.libraries import explosive_library
 from tests.study_server import ADMIN
 
@@ -185,15 +187,17 @@ def test_finish_racing_the_lease_sweeper_exactly_one_wins(
     engine = make_engine(database_url)
     factory = session_factory(engine)
 
+    # The sweep's clock a day ahead, not the session's last contact a day back: the app's own
+    # lease sweep (every 15 s) would then end the session too, the third party of a race this
+    # test does not referee (finish 409, this sweep 0: seen once at load 9-14).
     def sweep() -> int:
-        return run(factory, sweeper.expire_leases)
+        return run(factory, lambda db: sweeper.expire_leases(db, now=utcnow() + timedelta(days=1)))
 
     try:
         for k in range(5):
             p = participant(exp, f"sweep{k}")
             _to_questionnaire(p)
             sid = p.entry["session_id"]
-            set_session(database_url, sid, last_seen_at=utcnow().replace(year=2000))
             finish, swept = fire(
                 [lambda p=p: p.post("/api/session/finish", {"answers": {}}), sweep]
             )
