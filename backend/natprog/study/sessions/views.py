@@ -16,6 +16,7 @@ from natprog.states import ACTIVE_JOB, Phase, SessionStatus
 from natprog.study import library_store
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Unauthorized
+from natprog.study.lru import Lru
 from natprog.study.money import current_currency, money
 from natprog.study.prolific_formats import completion_url
 from natprog.study.sessions import deadlines
@@ -54,7 +55,30 @@ _VIEW_BY_TOKEN = (
 )
 
 
+# Listings already built, by the parsed library (its identity: the entry holds it, so the id is
+# not reused while the entry lives) and the session it was listed for: a listing depends on
+# nothing else, and the view is built on every participant request that answers with it, so
+# building each row's model again (~5 µs a row) is done once per library and session.
+_LISTINGS: Lru[tuple[int, int], tuple[library_store.Shared, tuple[LibraryItem, ...]]] = Lru(
+    library_store.CACHE_SIZE * 2
+)
+
+
 def library_view(
+    library: library_store.Shared, rows: list[library_store.Placed], session: StudySession
+) -> list[LibraryItem]:
+    """`listing` of the session's library, kept while its parsed library is: the rows'
+    models are never changed once built, so every view of the same rows shares them."""
+    key = (id(library), session.id)
+    hit = _LISTINGS.get(key)
+    if hit is not None and hit[0] is library:
+        return list(hit[1])
+    listed = listing(library, rows, session)
+    _LISTINGS.put(key, (library, tuple(listed)))
+    return listed
+
+
+def listing(
     library: library_store.Shared, rows: list[library_store.Placed], session: StudySession
 ) -> list[LibraryItem]:
     """The library as the participant's library browser lists it, oldest first, each

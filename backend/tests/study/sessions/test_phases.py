@@ -1,5 +1,5 @@
 """Phase deadlines, declining consent, the comprehension check, pilots, batch condition sets,
-chain repair and closed links — on SQLite and on Postgres.
+chain repair, closed links and the library listing's reuse — on SQLite and on Postgres.
 
 Time is moved by setting a session's stored times back, as if the minutes had passed.
 """
@@ -14,6 +14,7 @@ from sqlalchemy import select
 from natprog.db import make_engine, session_factory
 from natprog.db.models import Chain, Event, LibraryEntry, Slot, StudySession
 from natprog.db.unit_of_work import UnitOfWork
+from natprog.study import library_store
 from natprog.study.config import DEFAULT_COMPREHENSION, ExperimentConfig
 from natprog.study.errors import Conflict, Invalid
 from natprog.study.experiments import assignment, lifecycle, pilot, slots
@@ -387,3 +388,23 @@ def test_the_view_says_when_the_task_time_ran_out(factory) -> None:
         _back(db, late, 10.5, "task_started_at", "task_ends_at")  # the 10 minutes are over
         phases.advance(db, late, "questionnaire")
         assert views.view(db, late).time_up is True
+
+
+def test_a_library_listing_is_built_once_per_parsed_library_and_session(factory) -> None:
+    """The view is built on most participant requests: its library rows are built once for
+    a library and session and shared by later views, each session with its own `mine`."""
+    with UnitOfWork(factory) as db:
+        experiment = _experiment(db, batches=2)
+        s, other = _enter(db, experiment, "p1"), _enter(db, experiment, "p2")
+        phases.advance(db, s, "instructions", agree=True)
+        phases.advance(db, s, "task")
+        dp.dp_teach(db, s, "two", ["input wood", "input wood"])
+        shared, rows = library_store.shared(db, s)
+        first = views.library_view(shared, rows, s)
+        again = views.library_view(shared, rows, s)
+        assert again == first and again[0] is first[0]  # reused, not built again
+        assert [item.mine for item in views.library_view(shared, rows, other)] == [False]
+        assert [item.mine for item in first] == [True]  # the other's listing is its own
+        dp.dp_teach(db, s, "three", ["input wood", "input wood", "input wood"])
+        listed = views.view(db, s).library
+        assert [(item.name, item.mine) for item in listed] == [("two", True), ("three", True)]
