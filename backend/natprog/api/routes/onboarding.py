@@ -59,10 +59,7 @@ async def progress(body: ProgressBody, caller: CallerDep) -> TutorialProgress:
     """Where the participant is in the instructions, saved before it is acknowledged, so
     that a refresh resumes at that step (or at the comprehension check); the phase's
     deadline does not move."""
-    # study/sessions/phases.py (being converted by the lead) still answers dicts: validated
-    # into the response model here, at the boundary.
-    saved = await caller.write(lambda db, s: phases.save_progress(db, s, body.step, body.checking))
-    return TutorialProgress.model_validate(saved)
+    return await caller.write(lambda db, s: phases.save_progress(db, s, body.step, body.checking))
 
 
 @router.post(
@@ -73,8 +70,7 @@ async def progress(body: ProgressBody, caller: CallerDep) -> TutorialProgress:
 )
 async def comprehension(body: ComprehensionBody, caller: CallerDep) -> ComprehensionResult:
     def work(db: Session, session: StudySession) -> ComprehensionResult:
-        checked = phases.check_comprehension(db, session, body.answers)
-        result = ComprehensionResult.model_validate(checked)  # a dict, as `progress`'s
+        result = phases.check_comprehension(db, session, body.answers)
         if result.screened_out:
             ended = _ended(db, session)
             result.completion_code, result.redirect_url = ended.completion_code, ended.redirect_url
