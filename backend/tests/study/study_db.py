@@ -14,8 +14,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from alembic import command
-from alembic.config import Config
 from sqlalchemy.orm import Session
 
 from natprog.db import make_engine, session_factory
@@ -25,6 +23,7 @@ from natprog.study import events
 from natprog.study.config import ExperimentConfig
 from natprog.study.experiments import assignment, lifecycle
 from natprog.study.sessions import access, activity, dp, phases
+from tests.dbs import migrated_sqlite_file
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -38,12 +37,9 @@ BONUS_PER_GOAL = 0.35
 
 
 def migrated_sqlite(directory: Path) -> str:
-    """A new SQLite file brought to the latest schema by Alembic, as `natprog migrate` does."""
-    url = f"sqlite:///{directory / 'study.db'}"
-    cfg = Config(str(REPO / "alembic.ini"))
-    cfg.attributes["database_url"] = url
-    command.upgrade(cfg, "head")
-    return url
+    """A new SQLite file at the latest schema: a copy of the one this process brought there
+    with Alembic, as `natprog migrate` does (tests.dbs)."""
+    return migrated_sqlite_file(directory / "study.db")
 
 
 def unzip(data: bytes) -> dict[str, str]:
@@ -130,7 +126,7 @@ def populate(url: str) -> Study:
         phases.advance(db, s1, "instructions", agree=True)
         phases.advance(db, s1, "task")
         dp.dp_teach(db, s1, "two_wood", ["input wood", "input wood"])
-        activity.record_ui_event(db, s1, "open_recipe_book", {"page": 1})
+        activity.record_ui_events(db, s1.token, [activity.UiEvent("open_recipe_book", {"page": 1})])
         goals = list(access.context_for(s1, config).goals)[:3]
         s1.built = goals
         db.commit()
@@ -142,7 +138,9 @@ def populate(url: str) -> Study:
         phases.advance(db, s2, "instructions", agree=True)
         phases.advance(db, s2, "task")
         s2.built = goals[:1]  # not completed: no bonus
-        activity.record_ui_event(db, s2, "filter_library", {"text": "plank"})
+        activity.record_ui_events(
+            db, s2.token, [activity.UiEvent("filter_library", {"text": "plank"})]
+        )
         now = utcnow()
         db.add(
             planner_job(
