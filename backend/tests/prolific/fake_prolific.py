@@ -91,12 +91,25 @@ def _error(status: int, detail: Any) -> JSONResponse:
 
 
 @dataclass
+class Hold:
+    """A slow answer that the test lets go of: the fake holds the request from `begun` until
+    `release` is set (or the fault's delay has passed), then sets `ended` and answers. A
+    test can so tell "answered while Prolific was still holding the request" from "waited
+    for Prolific" without a clock."""
+
+    begun: threading.Event = field(default_factory=threading.Event)
+    release: threading.Event = field(default_factory=threading.Event)
+    ended: threading.Event = field(default_factory=threading.Event)
+
+
+@dataclass
 class Fault:
     status: int = 0  # 0: answer slowly instead (a timeout for the client)
-    delay: float = 0.0
+    delay: float = 0.0  # with `hold`: the longest it holds the request
     path: str = "/api/"  # prefix of the paths it hits
     method: str = ""  # any method when empty
     after: bool = False  # do the work, then fail (the answer is lost on the way back)
+    hold: Hold | None = None  # a slow answer ended by the test (at the latest after delay)
 
 
 @dataclass
@@ -350,7 +363,12 @@ class FakeProlific:
                             status_code=fault.status,
                             headers=headers,
                         )
-                    await asyncio.sleep(fault.delay)  # the client times out first
+                    if fault.hold is not None:
+                        fault.hold.begun.set()
+                        await asyncio.to_thread(fault.hold.release.wait, fault.delay)
+                        fault.hold.ended.set()
+                    else:
+                        await asyncio.sleep(fault.delay)  # the client times out first
             return await call_next(request)
 
         # studies ---------------------------------------------------------------------------
