@@ -22,6 +22,7 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.orm import sessionmaker
 
 from natprog.api.errors import database_problem
+from natprog.db.unit_of_work import WROTE
 
 MIN_FREE_BYTES = 1024 * 1024  # below this, the next WAL checkpoint or new page may not fit
 
@@ -53,21 +54,21 @@ class DatabaseState:
         # transaction that only read commits fine.
         @event.listens_for(sessions, "after_flush")
         def _on_flush(session, _context) -> None:  # type: ignore[no-untyped-def]
-            session.info["wrote"] = True
+            session.info[WROTE] = True
 
         @event.listens_for(sessions, "do_orm_execute")
         def _on_execute(state) -> None:  # type: ignore[no-untyped-def]
             if state.is_insert or state.is_update or state.is_delete:
-                state.session.info["wrote"] = True
+                state.session.info[WROTE] = True
 
         @event.listens_for(sessions, "after_commit")
         def _on_commit(session) -> None:  # type: ignore[no-untyped-def]
-            if session.info.pop("wrote", False):
+            if session.info.pop(WROTE, False):
                 self.succeeded()
 
         @event.listens_for(sessions, "after_rollback")
         def _on_rollback(session) -> None:  # type: ignore[no-untyped-def]
-            session.info.pop("wrote", None)
+            session.info.pop(WROTE, None)
 
     def failed(self, err: BaseException) -> None:
         message = database_problem(err)

@@ -73,31 +73,34 @@ class Caller:
         self.services = services
         self.token = token
 
-    async def write(
-        self, work: Callable[[Session, StudySession], T], *, scalars_only: bool = False
-    ) -> T:
-        """`work` on the session locked; `scalars_only` for writes that never use its JSON
-        columns (`access.lock`)."""
+    async def write(self, work: Callable[[Session, StudySession], T]) -> T:
+        """`work` on the session locked."""
         return await self.services.write(
-            lambda db: _ending_overdue(
-                db, work, access.lock(db, self.token, scalars_only=scalars_only)
-            ),
-            quick=True,
+            lambda db: _ending_overdue(db, work, access.lock(db, self.token)), quick=True
         )
+
+    async def keep(self, work: Callable[[Session, str | None], T]) -> T:
+        """`work(db, token)`, a write that locks the session by keeping its lease
+        (`access.keep_lease`: the page's most frequent writes, with no ORM object). A session
+        found past its deadline is then ended as `write` ends it, and the refusal raised."""
+        try:
+            return await self.services.write(lambda db: work(db, self.token), quick=True)
+        except ending.Overdue:  # rolled back: end it in a unit of work of its own
+            await self.write(lambda _db, session: ending.require_active(session))
+            # Reached only if it was no longer overdue once locked again (its phase moved on).
+            return await self.services.write(lambda db: work(db, self.token), quick=True)
 
     async def write_then_view(
         self, work: Callable[[Session, StudySession], T]
     ) -> tuple[T, SessionView]:
         """`write`, then the session's view, for the write routes that answer with it.
 
-        On Postgres both run in one thread-pool call and database session, the view read
-        just after the write's commit: one hop to a thread and back fewer on the routes that
-        cost the most (a DP run, a phase refresh). On SQLite the view is read by `view`
-        after the write: inside the write's call it would begin another write transaction
-        and hold the write queue while the view is built."""
-        if self.services.write_gate is not None:
-            result = await self.write(work)
-            return result, await self.view()
+        Both run in one unit of work and database session, the view read just after the
+        write's commit from the session object the write locked (not read again): on
+        Postgres one hop to a thread and back fewer on the routes that cost the most (a DP
+        run, a phase refresh); on SQLite, where both run on the event loop, the session row
+        with its JSON state is read once, not twice (docs/decisions.md D14). On SQLite the
+        view's reads then hold the write gate, as the loop they run on is held anyway."""
 
         def both(db: Session) -> tuple[T, SessionView]:
             session = access.lock(db, self.token)

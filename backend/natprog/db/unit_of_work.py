@@ -169,6 +169,17 @@ def after_commit(db: Session, hook: Callable[[], None]) -> None:
     unit.hooks.append(hook)
 
 
+# Set in `db.info` by a unit of work that wrote: only a commit that wrote proves the database
+# takes writes again (api/db_health.py). The ORM's flushes set it by themselves (an event);
+# Core statements run on the connection say so with `wrote`.
+WROTE = "wrote"
+
+
+def wrote(db: Session) -> None:
+    """Note that `db`'s transaction wrote (a Core statement the ORM did not see)."""
+    db.info[WROTE] = True
+
+
 def keep(db: Session, why: str) -> None:
     """Commit what `db`'s unit of work wrote even if the work now raises: for a refusal that
     is itself part of the record (a failed DP run counted and logged, a session found past

@@ -11,12 +11,16 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from datetime import datetime, timedelta
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sqlalchemy import insert
 from sqlalchemy.orm import Session
 
 from natprog.db.models import Event, StudySession, utcnow
+from natprog.db.unit_of_work import wrote
+
+if TYPE_CHECKING:  # the session's scalars (a module that writes events itself)
+    from natprog.study.sessions.access import Lease
 
 _INSERT = insert(Event)  # run on the connection: Core, not the ORM's bulk insert
 
@@ -25,7 +29,7 @@ def row(
     experiment_id: str,
     kind: str,
     payload: dict[str, Any],
-    session: StudySession | None = None,
+    session: StudySession | Lease | None = None,
     *,
     ago: timedelta | None = None,
 ) -> dict[str, Any]:
@@ -49,12 +53,13 @@ def log(
     experiment_id: str,
     kind: str,
     payload: dict[str, Any],
-    session: StudySession | None = None,
+    session: StudySession | Lease | None = None,
 ) -> int:
     """Append one event; its id."""
     if db.new:
         db.flush()
     result = db.connection().execute(_INSERT, row(experiment_id, kind, payload, session))
+    wrote(db)
     key = result.inserted_primary_key
     assert key is not None  # one row inserted
     return int(key[0])
@@ -71,3 +76,4 @@ def log_rows(db: Session, rows: Iterable[dict[str, Any]]) -> None:
     if db.new:
         db.flush()
     db.connection().execute(_INSERT, rows if len(rows) > 1 else rows[0])
+    wrote(db)

@@ -3,9 +3,10 @@
 Why: under issue 11's load (200 participants on 2 cores) every statement, thread-pool hop
 and round trip of a request waits for a core. These tests pin the savings down, each
 failing on the code before it:
-- a heartbeat, a UI event and a workspace save lock the session without reading its JSON
-  columns (state, goals built, workspace, answers), and the workspace saved is still the
-  one the next view shows;
+- a heartbeat, a UI event and a workspace save lock the session with the one statement that
+  keeps its lease (an UPDATE … RETURNING: no SELECT of the session first, no ORM flush
+  after), without reading its JSON columns (state, goals built, workspace, answers), and
+  the workspace saved is still the one the next view shows;
 - on Postgres a DP run and a phase refresh answer with the view from the write's own
   thread-pool call, not from a second one (on SQLite the view stays outside the write
   queue: a second call).
@@ -41,14 +42,16 @@ def statements(services: Services) -> Iterator[list[str]]:
         event.remove(services.engine, "before_cursor_execute", note)
 
 
-def _locks(seen: list[str]) -> list[str]:
-    """The statements that read the session to write it (its row lock on Postgres)."""
-    return [s for s in seen if s.lstrip().upper().startswith("SELECT") and "FROM sessions" in s]
+def _on_sessions(seen: list[str]) -> list[str]:
+    """The statements that read or write the sessions table."""
+    return [s for s in seen if re.search(r"\b(FROM|UPDATE) sessions\b", s)]
 
 
 def _reads_json(statement: str) -> list[str]:
-    head = statement.split("FROM", 1)[0]
-    return [c for c in JSON_COLUMNS if re.search(rf"\bsessions\.{c}\b", head)]
+    """The JSON columns a statement reads: a SELECT's columns, an UPDATE's RETURNING."""
+    head = statement.split(" RETURNING ", 1)[1] if " RETURNING " in statement else statement
+    head = head.split("FROM", 1)[0]
+    return [c for c in JSON_COLUMNS if re.search(rf"\b(sessions\.)?{c}\b", head)]
 
 
 def test_light_writes_do_not_read_the_sessions_json(client, experiment, participant) -> None:
@@ -71,9 +74,11 @@ def test_light_writes_do_not_read_the_sessions_json(client, experiment, particip
         with statements(services) as seen:
             answer = send()
         assert answer.status_code == 200, (name, answer.text)
-        locks = _locks(seen)
-        assert locks, (name, seen)
-        assert [_reads_json(s) for s in locks] == [[]] * len(locks), (name, locks)
+        on_sessions = _on_sessions(seen)
+        assert len(on_sessions) == 1, (name, seen)  # the lock and the lease in one
+        assert on_sessions[0].lstrip().startswith("UPDATE sessions SET"), (name, on_sessions)
+        assert " RETURNING " in on_sessions[0], (name, on_sessions)
+        assert _reads_json(on_sessions[0]) == [], (name, on_sessions)
     view = p.state()
     assert view["workspace"] == {"blocks": {"n": 7}}
     assert view["workspace_rev"] == rev + 1

@@ -21,7 +21,6 @@ from typing import Any
 
 from fastapi import APIRouter
 from pydantic import Field
-from sqlalchemy.orm import Session
 
 from natprog.api.deps import CallerDep
 from natprog.api.ratelimit import LimitsDep
@@ -29,10 +28,8 @@ from natprog.api.responses.common import PARTICIPANT_AUTH, Ok, errors
 from natprog.api.responses.participant import Heartbeat
 from natprog.api.routes.participant import MAX_EVENT_BYTES, heartbeat_of
 from natprog.api.schemas import Body
-from natprog.db.models import StudySession
-from natprog.study import events
 from natprog.study.errors import Invalid
-from natprog.study.sessions import access, activity
+from natprog.study.sessions import activity
 
 router = APIRouter(tags=["participant"])
 MAX_BATCH = 100
@@ -53,28 +50,6 @@ class UiEventBatchBody(Body):
     events: list[UiEventItem] = Field(min_length=1, max_length=MAX_BATCH)
 
 
-def record_batch(db: Session, session: StudySession, items: list[UiEventItem]) -> None:
-    """Every event of the batch, in order, as `activity.record_ui_event` records one, in the
-    caller's unit of work: all are committed together, none if any is refused."""
-    for item in items:
-        if item.kind not in activity.UI_EVENTS:
-            raise Invalid(f"unknown UI event {item.kind!r}")
-    access.touch(session)  # the lease, as any write keeps it
-    events.log_rows(
-        db,
-        (
-            events.row(
-                session.experiment_id,
-                f"ui_{item.kind}",
-                item.payload,
-                session,
-                ago=timedelta(milliseconds=min(item.ms_ago, MAX_AGE_MS)),
-            )
-            for item in items
-        ),
-    )
-
-
 @router.post(
     "/api/session/events/batch",
     response_model=Heartbeat,
@@ -88,12 +63,16 @@ async def ui_event_batch(body: UiEventBatchBody, caller: CallerDep, limits: Limi
     for size in sizes:
         limits.take_event(caller.token or "", size)
 
-    def work(db: Session, session: StudySession) -> Heartbeat:
-        record_batch(db, session, body.events)
-        # What a heartbeat answers, so that the page need not send one besides.
-        return heartbeat_of(session)
-
-    return await caller.write(work, scalars_only=True)
+    batch = [
+        activity.UiEvent(
+            item.kind, item.payload, timedelta(milliseconds=min(item.ms_ago, MAX_AGE_MS))
+        )
+        for item in body.events
+    ]
+    # What a heartbeat answers, so that the page need not send one besides.
+    return await caller.keep(
+        lambda db, token: heartbeat_of(activity.record_ui_events(db, token, batch))
+    )
 
 
 @router.post(
@@ -104,5 +83,5 @@ async def ui_event_batch(body: UiEventBatchBody, caller: CallerDep, limits: Limi
 )
 async def page_gone(caller: CallerDep) -> Ok:
     """The page is unloading: hold the slot only a short lease more (activity.page_gone)."""
-    await caller.write(activity.page_gone, scalars_only=True)
+    await caller.write(activity.page_gone)
     return Ok(ok=True)

@@ -166,10 +166,8 @@ async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> O
     if size > MAX_EVENT_BYTES:
         raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
     limits.take_event(caller.token or "", size)
-    await caller.write(
-        lambda db, session: activity.record_ui_event(db, session, body.kind, body.payload),
-        scalars_only=True,
-    )
+    event = activity.UiEvent(body.kind, body.payload)
+    await caller.keep(lambda db, token: activity.record_ui_events(db, token, [event]))
     return Ok(ok=True)
 
 
@@ -183,14 +181,16 @@ async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> WorkspaceSav
     if len(json.dumps(body.workspace)) > MAX_WORKSPACE_BYTES:
         raise Invalid(f"the workspace is over {MAX_WORKSPACE_BYTES // 1000} kB")
 
-    def work(db: Session, session: StudySession) -> WorkspaceSaved:
-        rev = activity.save_workspace(db, session, body.workspace, body.base_rev)
+    def work(db: Session, token: str | None) -> WorkspaceSaved:
+        lease = activity.save_workspace(db, token, body.workspace, body.base_rev)
         # What a heartbeat answers too: the save kept the lease, so the page skips one.
         return WorkspaceSaved(
-            workspace_rev=rev, seconds_left=access.seconds_left(session), phase=session.phase
+            workspace_rev=lease.workspace_rev,
+            seconds_left=access.seconds_left(lease),
+            phase=lease.phase,
         )
 
-    return await caller.write(work, scalars_only=True)
+    return await caller.keep(work)
 
 
 @router.post(
@@ -200,21 +200,16 @@ async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> WorkspaceSav
     dependencies=PARTICIPANT_AUTH,
 )
 async def heartbeat(caller: CallerDep) -> Heartbeat:
-    return await caller.write(_heartbeat, scalars_only=True)
+    return await caller.keep(lambda db, token: heartbeat_of(activity.heartbeat(db, token)))
 
 
-def _heartbeat(db: Session, session: StudySession) -> Heartbeat:
-    activity.heartbeat(db, session)
-    return heartbeat_of(session)
-
-
-def heartbeat_of(session: StudySession) -> Heartbeat:
+def heartbeat_of(lease: access.Lease) -> Heartbeat:
     """What a heartbeat answers (and an event batch, which keeps the lease as one does)."""
     return Heartbeat(
         ok=True,
-        seconds_left=access.seconds_left(session),
-        phase=session.phase,
-        workspace_rev=session.workspace_rev,
+        seconds_left=access.seconds_left(lease),
+        phase=lease.phase,
+        workspace_rev=lease.workspace_rev,
     )
 
 

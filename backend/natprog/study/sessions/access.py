@@ -7,18 +7,23 @@ run one after the other. The statements of the most frequent requests are built 
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any, TypeVar
 
-from sqlalchemy import Select, bindparam, select
-from sqlalchemy.orm import Session, defer, load_only
+from sqlalchemy import Select, bindparam, select, update
+from sqlalchemy.orm import Session, load_only
 from sqlalchemy.orm.util import identity_key
 
 from natprog.craftlite import Context, State, context
 from natprog.db.models import Experiment, PlannerJob, StudySession, utcnow
-from natprog.states import ACTIVE_JOB
+from natprog.db.unit_of_work import wrote
+from natprog.states import ACTIVE_JOB, Phase, SessionStatus
 from natprog.study.config import ExperimentConfig, parsed
 from natprog.study.errors import Unauthorized
 from natprog.study.lru import Lru
+
+S = TypeVar("S", "StudySession", "Lease")
 
 
 def with_rev(*columns: Any) -> Select[Any]:
@@ -28,10 +33,30 @@ def with_rev(*columns: Any) -> Select[Any]:
     )
 
 
-def note_rev(db: Session, session: StudySession, rev: int) -> StudySession:
+def note_rev(db: Session, session: S, rev: int) -> S:
     """Remember, for `config_for`, the config revision read with the session in `db`."""
     db.info.setdefault("config_revs", {})[session.experiment_id] = rev
     return session
+
+
+@dataclass(frozen=True, slots=True)
+class Lease:
+    """A session's scalars as the statement that kept its lease returned them (`keep_lease`):
+    what the page's most frequent writes (a heartbeat, a UI event, a workspace save) read of
+    the session, without the ORM. Loading the session as an ORM object under its lock and
+    flushing its one changed column cost three to four times the statements themselves
+    (docs/decisions.md D14)."""
+
+    id: int
+    experiment_id: str
+    status: SessionStatus
+    phase: Phase
+    end_reason: str | None
+    created_at: datetime
+    task_started_at: datetime | None
+    task_ends_at: datetime | None
+    phase_started_at: datetime | None
+    workspace_rev: int
 
 
 # The statements of the most frequent requests, built once (building a select costs more
@@ -40,15 +65,47 @@ _BY_TOKEN = with_rev().where(StudySession.token == bindparam("token"))
 _LOCKED = with_rev().with_for_update(of=StudySession, key_share=True)
 _LOCK_BY_TOKEN = _LOCKED.where(StudySession.token == bindparam("token"))
 _LOCK_BY_ID = _LOCKED.where(StudySession.id == bindparam("id"))
-# For writes that neither read nor return the session's JSON (a heartbeat, a UI event, a
-# workspace save): its state, goals built, workspace and answers are not read under the lock
-# (a column left out still loads if used, by a query of its own).
-_LOCK_SCALARS_BY_TOKEN = _LOCK_BY_TOKEN.options(
-    defer(StudySession.state),
-    defer(StudySession.built),
-    defer(StudySession.workspace),
-    defer(StudySession.questionnaire),
+# What a `Lease` holds, in its fields' order, and the experiment's config revision with it.
+_LEASE = (
+    StudySession.id,
+    StudySession.experiment_id,
+    StudySession.status,
+    StudySession.phase,
+    StudySession.end_reason,
+    StudySession.created_at,
+    StudySession.task_started_at,
+    StudySession.task_ends_at,
+    StudySession.phase_started_at,
+    StudySession.workspace_rev,
+    select(Experiment.config_rev)
+    .where(Experiment.id == StudySession.experiment_id)
+    .scalar_subquery(),
 )
+# The lease kept (the last contact set) by the statement that locks the row: an UPDATE takes
+# the same row lock as SELECT … FOR NO KEY UPDATE on Postgres, the write lock on SQLite.
+# (Bound names differ from the columns': an UPDATE reserves those for its SET clause.)
+_KEEP_LEASE = (
+    update(StudySession)
+    .where(StudySession.token == bindparam("b_token"))
+    .values(last_seen_at=bindparam("b_now"))
+    .returning(*_LEASE)
+)
+# A workspace save: stored, its revision counted and the lease kept, in one statement, only
+# if the page's revision is the session's (else no row: `save_refusal` says why).
+_SAVE_WORKSPACE = (
+    update(StudySession)
+    .where(
+        StudySession.token == bindparam("b_token"),
+        StudySession.workspace_rev == bindparam("b_base"),
+    )
+    .values(
+        last_seen_at=bindparam("b_now"),
+        workspace=bindparam("b_workspace"),
+        workspace_rev=StudySession.workspace_rev + 1,
+    )
+    .returning(*_LEASE)
+)
+_LEASE_BY_TOKEN = select(*_LEASE).where(StudySession.token == bindparam("b_token"))
 _TOKEN_ID = select(StudySession.id).where(StudySession.token == bindparam("token"))
 _CONFIG_REV = select(Experiment.config_rev).where(Experiment.id == bindparam("id"))
 _CONFIG = select(Experiment.config_rev, Experiment.config).where(Experiment.id == bindparam("id"))
@@ -126,7 +183,50 @@ def check_token(db: Session, token: str | None) -> None:
     _remember_token(token)
 
 
-def lock(db: Session, token: str | None, *, scalars_only: bool = False) -> StudySession:
+def _lease(db: Session, row: Any) -> Lease:
+    return note_rev(db, Lease(*row[:-1]), row[-1])
+
+
+def keep_lease(db: Session, token: str | None) -> Lease:
+    """Keep the caller's session's lease (its last contact, now), with its row locked until
+    the unit of work ends; the session's scalars. The caller still checks that the session
+    may change (`ending.require_active`): a refusal raises, and the unit of work rolls the
+    lease back with everything else."""
+    if not token:
+        raise Unauthorized("missing participant token")
+    row = db.connection().execute(_KEEP_LEASE, {"b_token": token, "b_now": utcnow()}).first()
+    if row is None:
+        raise Unauthorized("unknown participant token")
+    wrote(db)
+    return _lease(db, row)
+
+
+def store_workspace(
+    db: Session, token: str | None, workspace: dict[str, Any], base_rev: int
+) -> Lease | None:
+    """Store the workspace of the session whose revision is `base_rev`, count the revision and
+    keep the lease (one statement); None when no session has that token and revision."""
+    if not token:
+        raise Unauthorized("missing participant token")
+    params = {"b_token": token, "b_base": base_rev, "b_now": utcnow(), "b_workspace": workspace}
+    row = db.connection().execute(_SAVE_WORKSPACE, params).first()
+    if row is None:
+        return None
+    wrote(db)
+    return _lease(db, row)
+
+
+def lease_of(db: Session, token: str | None) -> Lease:
+    """The caller's session's scalars, read (not kept): for saying why a write was refused."""
+    if not token:
+        raise Unauthorized("missing participant token")
+    row = db.connection().execute(_LEASE_BY_TOKEN, {"b_token": token}).first()
+    if row is None:
+        raise Unauthorized("unknown participant token")
+    return _lease(db, row)
+
+
+def lock(db: Session, token: str | None) -> StudySession:
     """The caller's session, read afresh under a row lock in `db`'s write transaction.
 
     Every write to a session starts here, so two writes to one session (two tabs, a double
@@ -141,12 +241,11 @@ def lock(db: Session, token: str | None, *, scalars_only: bool = False) -> Study
     OF sessions: the experiment's row, joined for its config revision, is not locked (every
     session of the experiment would queue on it).
 
-    `scalars_only`: the session's JSON columns are not read (`_LOCK_SCALARS_BY_TOKEN`).
+    The page's most frequent writes take the lock with `keep_lease` instead (no ORM object).
     """
     if not token:
         raise Unauthorized("missing participant token")
-    statement = _LOCK_SCALARS_BY_TOKEN if scalars_only else _LOCK_BY_TOKEN
-    session = _locked(db, statement, {"token": token})
+    session = _locked(db, _LOCK_BY_TOKEN, {"token": token})
     if session is None:
         raise Unauthorized("unknown participant token")
     return session
@@ -167,7 +266,7 @@ def lock_id(db: Session, session_id: int | None) -> StudySession | None:
     return _locked(db, _LOCK_BY_ID, {"id": session_id})
 
 
-def config_for(db: Session, session: StudySession) -> ExperimentConfig:
+def config_for(db: Session, session: StudySession | Lease) -> ExperimentConfig:
     """The session's experiment config, parsed once per revision in this process
     (`config.parsed`). The revision is the one read with the session (`by_token`, `lock`),
     or else read now; an experiment this database session has loaded itself (and may have
@@ -193,7 +292,7 @@ def context_for(session: StudySession, config: ExperimentConfig) -> Context:
     return context(session.seed, config.r, config.goals_per_generation)
 
 
-def seconds_left(session: StudySession) -> float | None:
+def seconds_left(session: StudySession | Lease) -> float | None:
     if session.task_ends_at is None:
         return None
     return max(0.0, (session.task_ends_at - utcnow()).total_seconds())

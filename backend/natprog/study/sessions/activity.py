@@ -3,6 +3,8 @@ heartbeats (the lease), and that it is going away."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 from datetime import timedelta
 from typing import Any
 
@@ -11,7 +13,7 @@ from sqlalchemy.orm import Session
 from natprog.db.models import StudySession, utcnow
 from natprog.study import events
 from natprog.study.errors import Conflict, Invalid
-from natprog.study.sessions.access import config_for, touch
+from natprog.study.sessions.access import Lease, config_for, keep_lease, lease_of, store_workspace
 from natprog.study.sessions.ending import require_active
 
 UI_EVENTS = frozenset(
@@ -40,37 +42,58 @@ UI_EVENTS = frozenset(
 )
 
 
-def record_ui_event(db: Session, session: StudySession, kind: str, payload: dict[str, Any]) -> None:
-    if kind not in UI_EVENTS:
-        raise Invalid(f"unknown UI event {kind!r}")
-    touch(session)
-    events.log(db, session.experiment_id, f"ui_{kind}", payload, session)
+@dataclass(frozen=True)
+class UiEvent:
+    """One UI event the page logged, `ago` before the request that carries it."""
+
+    kind: str
+    payload: dict[str, Any]
+    ago: timedelta | None = None
+
+
+def record_ui_events(db: Session, token: str | None, items: Sequence[UiEvent]) -> Lease:
+    """Record the page's UI events, in order, and keep the lease (as any write does); the
+    session's scalars. One event or a batch: all are recorded together, none if any kind is
+    unknown. Events are recorded whatever phase the session is in, even once it has ended
+    (the page's last `page_hidden`)."""
+    for item in items:
+        if item.kind not in UI_EVENTS:
+            raise Invalid(f"unknown UI event {item.kind!r}")
+    lease = keep_lease(db, token)
+    events.log_rows(
+        db,
+        (
+            events.row(lease.experiment_id, f"ui_{item.kind}", item.payload, lease, ago=item.ago)
+            for item in items
+        ),
+    )
+    return lease
 
 
 def save_workspace(
-    db: Session, session: StudySession, workspace: dict[str, Any], base_rev: int
-) -> int:
-    """Store the Blockly workspace; a save based on an older revision (another tab) is refused."""
-    require_active(session)
-    if base_rev != session.workspace_rev:
+    db: Session, token: str | None, workspace: dict[str, Any], base_rev: int
+) -> Lease:
+    """Store the Blockly workspace; a save based on an older revision (another tab) is
+    refused. The session's scalars, with the new revision."""
+    lease = store_workspace(db, token, workspace, base_rev)
+    if lease is None:  # an unknown token, an ended session or another tab's save: which
+        lease = lease_of(db, token)
+        require_active(lease, db)
         raise Conflict(
             "the workspace was changed in another tab or window: reload to continue",
             "workspace_conflict",
         )
-    touch(session)
-    session.workspace = workspace
-    session.workspace_rev += 1
-    events.log(
-        db, session.experiment_id, "workspace_saved", {"rev": session.workspace_rev}, session
-    )
-    return session.workspace_rev
+    require_active(lease, db)  # a refusal rolls the save back
+    events.log(db, lease.experiment_id, "workspace_saved", {"rev": lease.workspace_rev}, lease)
+    return lease
 
 
-def heartbeat(db: Session, session: StudySession) -> None:
+def heartbeat(db: Session, token: str | None) -> Lease:
     """Keep the lease; the route also tells the tab the workspace revision, so a tab learns
     another saved before its own save is refused."""
-    require_active(session)
-    touch(session)
+    lease = keep_lease(db, token)
+    require_active(lease, db)  # a refusal rolls the lease back
+    return lease
 
 
 # A page that said it was going away (its tab closed: `page_gone`) holds its slot this long

@@ -14,6 +14,7 @@ from datetime import datetime, timedelta
 from natprog.db.models import StudySession
 from natprog.states import Phase
 from natprog.study.config import ExperimentConfig
+from natprog.study.sessions.access import Lease
 
 
 @dataclass(frozen=True)
@@ -22,7 +23,7 @@ class Deadline:
     phase: str  # the phase it bounds, or "absolute"
 
 
-def current(session: StudySession, config: ExperimentConfig) -> Deadline | None:
+def current(session: StudySession | Lease, config: ExperimentConfig) -> Deadline | None:
     """The earliest deadline that applies to the session now; None once it is done."""
     if session.phase == Phase.DONE:
         return None
@@ -46,7 +47,9 @@ def current(session: StudySession, config: ExperimentConfig) -> Deadline | None:
     return phase
 
 
-def overdue(session: StudySession, config: ExperimentConfig, now: datetime) -> Deadline | None:
+def overdue(
+    session: StudySession | Lease, config: ExperimentConfig, now: datetime
+) -> Deadline | None:
     """The deadline the session has passed, if it has."""
     deadline = current(session, config)
     if deadline is not None and now >= deadline.at:

@@ -17,7 +17,7 @@ from natprog.study import events, library_store
 from natprog.study.config import ExperimentConfig
 from natprog.study.errors import Conflict
 from natprog.study.sessions import deadlines
-from natprog.study.sessions.access import config_for, seconds_left
+from natprog.study.sessions.access import Lease, config_for, seconds_left
 
 # Why a session ended early, as the participant is told (by `end_reason`).
 ENDED = {
@@ -39,12 +39,13 @@ class Overdue(Conflict):
         self.session_id = session_id
 
 
-def require_active(session: StudySession) -> None:
+def require_active(session: StudySession | Lease, db: Session | None = None) -> None:
     """The session may still change: not ended, and not past a deadline (`Overdue`, which a
     write answers by ending it with `expire`, so a request never extends it — not even a
-    heartbeat). Writes nothing."""
+    heartbeat). Writes nothing. `db`: where a `Lease` was read (an ORM session knows its own)."""
     if session.status == SessionStatus.ACTIVE:
-        db = object_session(session)
+        if db is None and isinstance(session, StudySession):
+            db = object_session(session)
         if db is not None and _late(db, session) is not None:
             raise Overdue(session.id)
     if session.status == SessionStatus.ABANDONED:
@@ -54,7 +55,7 @@ def require_active(session: StudySession) -> None:
         raise Conflict("this session is finished", "finished")
 
 
-def _late(db: Session, session: StudySession) -> deadlines.Deadline | None:
+def _late(db: Session, session: StudySession | Lease) -> deadlines.Deadline | None:
     return deadlines.overdue(session, config_for(db, session), utcnow())
 
 

@@ -107,8 +107,12 @@ def test_a_taught_macro_and_refused_attempts_are_in_the_event_log(db, study) -> 
     assert [t["payload"]["ok"] for t in teach if t["session_id"] == s1.id] == [True]
     assert teach[0]["payload"]["name"] == "two_wood" and teach[0]["payload"]["entry_id"]
     s2 = by_pid(db, study, P2[0])
-    activity.record_ui_event(db, s2, "run_refused", {"mode": "np", "reasons": ["no goal"]})
-    activity.record_ui_event(db, s2, "teach_refused", {"name": "x", "reasons": ["empty"]})
+    activity.record_ui_events(
+        db, s2.token, [activity.UiEvent("run_refused", {"mode": "np", "reasons": ["no goal"]})]
+    )
+    activity.record_ui_events(
+        db, s2.token, [activity.UiEvent("teach_refused", {"name": "x", "reasons": ["empty"]})]
+    )
     files = exported(db, study)
     kinds = [e["kind"] for e in csv_rows(files, "events") if e["session_id"] == str(s2.id)]
     assert "ui_run_refused" in kinds and "ui_teach_refused" in kinds

@@ -86,11 +86,11 @@ def test_a_heartbeat_never_holds_consent_past_its_deadline(factory) -> None:
     with UnitOfWork(factory) as db:
         experiment = _experiment(db)
         s = _enter(db, experiment, "p1")
-        activity.heartbeat(db, s)  # in time: fine
+        activity.heartbeat(db, s.token)  # in time: fine
         _back(db, s, 11, "created_at")  # 11 min on the consent page (deadline 10)
         s.last_seen_at = s.last_seen_at  # the tab's heartbeats kept it "seen"
         with pytest.raises(ending.Overdue):
-            activity.heartbeat(db, s)
+            activity.heartbeat(db, s.token)
         assert s.status == "active"  # the check is pure: ending it is the writer's call
         assert ending.expire(db, s)  # as api/deps.py's Caller does before answering 409
         assert not ending.expire(db, s)  # once
