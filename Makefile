@@ -44,6 +44,17 @@ run: $(STAMP) frontend
 demo: $(STAMP)
 	$(VENV)/bin/natprog demo
 
+# The tests' Python processes keep their compiled modules. This machine's environment sets
+# PYTHONDONTWRITEBYTECODE, so every process of a run (two xdist workers, each planner worker,
+# every CLI, server and simulation started by a test, the e2e server) compiled torch,
+# transformers, SQLAlchemy, FastAPI and natprog from source again: 2.3 s of CPU for the app's
+# imports alone, 16 s for the embedding model's where 8 s do with compiled modules; test-fast
+# used 223 s of CPU with it and 132 s without (bench/RESULTS.md §18b). The cache lives under
+# .venv, so that the source tree stays clean and `make clean` removes it.
+PYCACHE := $(abspath $(VENV))/pycache
+test test-backend test-fast test-frontend test-e2e: export PYTHONDONTWRITEBYTECODE :=
+test test-backend test-fast test-frontend test-e2e: export PYTHONPYCACHEPREFIX := $(PYCACHE)
+
 # Everything, in three steps (bench/RESULTS.md §18b has the measured times of each part):
 # 1. the installs at once: uv, the two npm ci and apt mostly wait on the network;
 # 2. the backend suite, with the web app's build beside it (its ~30 s of CPU has no test
