@@ -26,7 +26,8 @@ own SQLite files (tmp_path_factory is per worker) and its own Postgres databases
 random by `tests.dbs.fresh_database`). Redis database numbers are fixed per test module
 (1-3 and 5, see `rq_fixtures.redis_db`), and the RQ tests count the workers registered on
 them, so every redis test goes to one xdist group: they run one after another in a single
-worker while the rest of the suite runs beside them.
+worker while the rest of the suite runs beside them. The tests that load the embedding model
+in-process go to another group, so that only one worker pays for loading it.
 """
 
 from __future__ import annotations
@@ -72,6 +73,10 @@ REDIS_HELPERS = frozenset({"Workers", "redis_db", "flushed_redis", "rq_app"})
 E2E_MODULES = ("tests.live_server",)
 E2E_SOURCE = ('shutil.which("caddy")', "docker-compose")  # the deploy tools, run for real
 REDIS_GROUP = "redis"
+# The tests that use the embedding model in-process (tests/embeddings' `model` fixture): one
+# xdist worker loads it (8-16 s of CPU, most of it importing torch and transformers) instead
+# of both (bench/RESULTS.md §18b).
+MODEL_GROUP = "model"
 
 
 def _from_any(module: types.ModuleType, prefixes: tuple[str, ...]) -> bool:
@@ -135,6 +140,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         if redis:
             item.add_marker(pytest.mark.redis)
             item.add_marker(pytest.mark.xdist_group(REDIS_GROUP))
+        elif "model" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group(MODEL_GROUP))
         if e2e:
             item.add_marker(pytest.mark.e2e)
         name = getattr(item, "originalname", item.name)
