@@ -84,6 +84,11 @@ def test_the_planner_records_a_safe_message_and_logs_the_answer(refusing_llm, ca
     assert "sk-live-4f9a" in caplog.text and refusing_llm in caplog.text  # for the experimenter
 
 
+# On SQLite only: what is at stake is which text the planner's error becomes on its way to
+# the participant, the export and the log, and both databases store and read it back the same
+# way (the job and event rows on Postgres are the rest of the suite's). Each run starts an app
+# whose workers load the real model (40-60 s on the slower machine, bench/RESULTS.md §18b).
+@pytest.mark.parametrize("database_url", ["sqlite"], indirect=True)
 def test_no_path_to_participants_or_the_export_carries_it(
     refusing_llm, database_url, capfd
 ) -> None:
