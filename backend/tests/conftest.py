@@ -73,10 +73,20 @@ REDIS_HELPERS = frozenset({"Workers", "redis_db", "flushed_redis", "rq_app"})
 E2E_MODULES = ("tests.live_server",)
 E2E_SOURCE = ('shutil.which("caddy")', "docker-compose")  # the deploy tools, run for real
 REDIS_GROUP = "redis"
-# The tests that use the embedding model in-process (tests/embeddings' `model` fixture): one
-# xdist worker loads it (8-16 s of CPU, most of it importing torch and transformers) instead
-# of both (bench/RESULTS.md §18b).
+# The tests that load the embedding model in their own process (tests/embeddings' `model`
+# fixture, and those named here: found by recording every model load of a run) share one
+# xdist group, so that one worker loads it (8-16 s of CPU, most of it importing torch and
+# transformers) instead of both (bench/RESULTS.md §18b).
 MODEL_GROUP = "model"
+MODEL_USERS = frozenset(
+    {
+        "tests/test_cli.py::test_distance_proposer_finds_old_entries_by_their_hint",
+        "tests/test_cli.py::test_demo_adapts_to_a_new_book",
+        "tests/api/test_upstream_errors.py::test_no_path_to_participants_or_the_export_carries_it",
+        "tests/api/test_no_model_in_write_lock.py",
+        "tests/simulation/test_control.py",
+    }
+)
 
 
 def _from_any(module: types.ModuleType, prefixes: tuple[str, ...]) -> bool:
@@ -101,26 +111,34 @@ def _module_source(module: types.ModuleType) -> str:
         return ""
 
 
-def _check_slow_entries(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Fail the run when an entry of SLOW names a file that is gone, or a test its collected
-    module no longer has: a moved or renamed slow test would otherwise silently join
-    `make test-fast`."""
+def _check_entries(
+    config: pytest.Config, items: list[pytest.Item], entries: frozenset[str], name: str
+) -> None:
+    """Fail the run when an entry of SLOW (or MODEL_USERS) names a file that is gone, or a
+    test its collected module no longer has: a moved or renamed slow test would otherwise
+    silently join `make test-fast`."""
     modules = {item.nodeid.split("::", 1)[0]: getattr(item, "module", None) for item in items}
     stale = []
-    for entry in sorted(SLOW):
+    for entry in sorted(entries):
         path, _, name = entry.partition("::")
         module = modules.get(path)
         missing_test = bool(name) and module is not None and not hasattr(module, name)
         if not (config.rootpath / path).is_file() or missing_test:
             stale.append(entry)
     if stale:
-        raise pytest.UsageError(f"tests/conftest.py SLOW names tests that do not exist: {stale}")
+        raise pytest.UsageError(f"tests/conftest.py {name} names tests that do not exist: {stale}")
+
+
+def _named(path: str, item: pytest.Item, entries: frozenset[str]) -> bool:
+    """Whether `entries` names the item's module or the test (any of its parametrizations)."""
+    return path in entries or f"{path}::{getattr(item, 'originalname', item.name)}" in entries
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Mark each collected test by what it uses (see the module docstring)."""
-    _check_slow_entries(config, items)
+    _check_entries(config, items, SLOW, "SLOW")
+    _check_entries(config, items, MODEL_USERS, "MODEL_USERS")
     by_module: dict[str, tuple[bool, bool]] = {}
     for item in items:
         module = getattr(item, "module", None)
@@ -140,12 +158,11 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         if redis:
             item.add_marker(pytest.mark.redis)
             item.add_marker(pytest.mark.xdist_group(REDIS_GROUP))
-        elif "model" in getattr(item, "fixturenames", ()):
+        elif "model" in getattr(item, "fixturenames", ()) or _named(path, item, MODEL_USERS):
             item.add_marker(pytest.mark.xdist_group(MODEL_GROUP))
         if e2e:
             item.add_marker(pytest.mark.e2e)
-        name = getattr(item, "originalname", item.name)
-        if redis or e2e or path in SLOW or f"{path}::{name}" in SLOW:
+        if redis or e2e or _named(path, item, SLOW):
             item.add_marker(pytest.mark.slow)
 
 
