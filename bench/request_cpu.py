@@ -5,9 +5,10 @@ Why: the latency of a loaded server is its CPU per request times the queue in fr
 a 2-core machine shared with planner workers, each millisecond of CPU per request counts.
 The issue's target: `GET /api/session` and the write endpoints a few ms each.
 
-What is measured, on two servers per tree:
-- a DP participant in its task, alone on its server with nothing else running, as issue 20
-  defines its target (view, heartbeat, UI event, workspace save, phase refresh, DP run);
+What is measured, on two servers per tree, one kind after the other:
+- a DP participant in its task, alone on its server, with no search running anywhere, as
+  issue 20 defines its target (view, heartbeat, UI event, workspace save, phase refresh, DP
+  run);
 - an NP participant whose chain has a 64-entry library and whose search is running (its
   view, and the job poll: under load the most frequent request, every 250 ms of every running
   search). The search never ends by itself (the explosive library under the all-A book,
@@ -176,31 +177,35 @@ def batch(t: Target, name: str, n: int) -> tuple[float, list[float]]:
 def measure(
     db: str, n: int, rounds: int, old: Path | None, new: Path | None = None
 ) -> dict[str, dict[str, list[float]]]:
-    """{label: {endpoint: [cpu per request of each batch…, then latencies under 'lat:']}}."""
-    with ExitStack() as stack:
-        # One server per tree and kind: (label, searching) -> Target.
-        servers = {
-            (label, searching): stack.enter_context(target(label, db, tree, searching=searching))
-            for label, tree in ([("old", old)] if old is not None else []) + [("new", new)]
-            for searching in (False, True)
-        }
-        labels = list(dict.fromkeys(label for label, _ in servers))
-        out: dict[str, dict[str, list[float]]] = {label: {} for label in labels}
-        for r in range(rounds):
-            for (label, searching), t in servers.items():  # the background loops alone
-                proc = psutil.Process(t.server.pid)
-                before = sum(proc.cpu_times()[:2])
-                time.sleep(1.0)
-                idle = sum(proc.cpu_times()[:2]) - before
-                out[label].setdefault(IDLE_SEARCHING if searching else IDLE, []).append(idle)
-            for searching in (False, True):
-                for name in servers[(labels[-1], searching)].calls:
+    """{label: {endpoint: [cpu per request of each batch…, then latencies under 'lat:']}}.
+
+    Two phases, each with its own servers: first the DP servers alone (issue 20's target:
+    one participant and nothing else running on the machine), then the NP servers with
+    their searches. Before, all four ran at once, so the target's rows were measured beside
+    two searches spinning at nice 19, which took the other core and inflated every figure."""
+    trees = ([("old", old)] if old is not None else []) + [("new", new)]
+    labels = [label for label, _ in trees]
+    out: dict[str, dict[str, list[float]]] = {label: {} for label in labels}
+    for searching in (False, True):
+        with ExitStack() as stack:
+            servers = {
+                label: stack.enter_context(target(label, db, tree, searching=searching))
+                for label, tree in trees
+            }
+            for r in range(rounds):
+                for label, t in servers.items():  # the background loops alone
+                    proc = psutil.Process(t.server.pid)
+                    before = sum(proc.cpu_times()[:2])
+                    time.sleep(1.0)
+                    idle = sum(proc.cpu_times()[:2]) - before
+                    out[label].setdefault(IDLE_SEARCHING if searching else IDLE, []).append(idle)
+                for name in servers[labels[-1]].calls:
                     order = labels if r % 2 == 0 else labels[::-1]
                     for label in order:
-                        cpu, lat = batch(servers[(label, searching)], name, n)
+                        cpu, lat = batch(servers[label], name, n)
                         out[label].setdefault(name, []).append(cpu)
                         out[label].setdefault("lat:" + name, []).extend(lat)
-        return out
+    return out
 
 
 def main() -> None:

@@ -9,7 +9,7 @@ from typing import Annotated, TypeVar
 from fastapi import Depends, Header, Request
 from sqlalchemy.orm import Session
 
-from natprog.api.ratelimit import LimitsDep, client_address
+from natprog.api.ratelimit import Limits, LimitsDep, client_address
 from natprog.api.services import Services
 from natprog.db.models import StudySession
 from natprog.db.unit_of_work import checkpoint, keep
@@ -69,9 +69,10 @@ class Caller:
     or on SQLite the event loop's: `Services.inline`); it is the one way the participant's
     write endpoints change a session."""
 
-    def __init__(self, services: Services, token: str | None) -> None:
+    def __init__(self, services: Services, token: str | None, limits: Limits) -> None:
         self.services = services
         self.token = token
+        self.limits = limits
 
     async def write(self, work: Callable[[Session, StudySession], T]) -> T:
         """`work` on the session locked."""
@@ -141,29 +142,32 @@ def _ending_overdue(
         raise
 
 
-async def get_caller(
-    services: ServicesDep, authorization: Annotated[str | None, Header()] = None
-) -> Caller:
+async def get_caller(request: Request) -> Caller:
     """The token is checked here, before the body is (a request without a valid token is a
     401 whatever its body), in a read transaction of its own that ends at once, the first
     time this process sees the token (`access.token_known`: a token once valid stays
-    valid); the write checks it again under the lock."""
-    token = _bearer(authorization)
-    if not access.token_known(token):
-        await services.read(lambda db: access.check_token(db, token), quick=True)
-    return Caller(services, token)
+    valid); the write checks it again under the lock.
+
+    The one dependency of a participant's route: it takes the request and reads the
+    services, limits and Authorization header from it, where sub-dependencies for each
+    (and a Security one for the scheme, declared in the schema instead: PARTICIPANT_AUTH)
+    cost a quarter of a heartbeat's framework time (docs/decisions.md D14)."""
+    caller = await get_reader(request)
+    if not access.token_known(caller.token):
+        token = caller.token
+        await caller.services.read(lambda db: access.check_token(db, token), quick=True)
+    return caller
 
 
 CallerDep = Annotated[Caller, Depends(get_caller)]
 
 
-async def get_reader(
-    services: ServicesDep, authorization: Annotated[str | None, Header()] = None
-) -> Caller:
+async def get_reader(request: Request) -> Caller:
     """For routes with neither body nor parameters that only read: their read checks the
     token itself (`access.by_token`, the same 401s), so a check in a transaction and
     thread-pool call of its own first would only repeat it (docs/decisions.md D4)."""
-    return Caller(services, _bearer(authorization))
+    state = request.app.state
+    return Caller(state.services, _bearer(request.headers.get("authorization")), state.limits)
 
 
 ReaderDep = Annotated[Caller, Depends(get_reader)]

@@ -18,7 +18,7 @@ from natprog.api import errors, metrics
 from natprog.api.db_health import DatabaseState
 from natprog.api.edge import Edge
 from natprog.api.ratelimit import Limits
-from natprog.api.responses.common import declare_body_refusals
+from natprog.api.responses.common import declare_body_refusals, declare_participant_auth
 from natprog.api.routes import (
     admin,
     event_batch,
@@ -92,9 +92,10 @@ def create_app(settings: Settings | None = None, runner: JobRunner | None = None
     _mount_frontend(app, settings.resolved_frontend_dir())
 
     def openapi() -> dict[str, Any]:
-        """FastAPI's schema plus what middleware answers (the body check's 413/415)."""
+        """FastAPI's schema plus what middleware answers (the body check's 413/415) and the
+        participant's auth scheme, which no dependency declares (`PARTICIPANT_AUTH`)."""
         if app.openapi_schema is None:
-            declare_body_refusals(FastAPI.openapi(app))
+            declare_participant_auth(declare_body_refusals(FastAPI.openapi(app)))
         return app.openapi_schema or {}
 
     app.openapi = openapi  # type: ignore[method-assign]  # FastAPI's documented way

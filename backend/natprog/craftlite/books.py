@@ -62,6 +62,12 @@ class RecipeBook:
 
     def recipes(self) -> dict[str, list[str]]:
         """`{item: [in1, in2]}` for every craftable item: what the participant's UI shows."""
+        return {item: list(pair) for item, pair in self.recipe_table.items()}
+
+    @cached_property
+    def recipe_table(self) -> dict[str, list[str]]:
+        """`recipes`, worked out once per book (a book never changes, and every session view
+        shows its book): shared, so never change it."""
         return {item: list(self.recipe(item)) for item in CRAFTABLE}
 
     @cached_property

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
-from sqlalchemy import MetaData, create_engine, event, exc
-from sqlalchemy.engine import Engine
-from sqlalchemy.orm import DeclarativeBase, sessionmaker
+from sqlalchemy import Executable, MetaData, create_engine, event, exc
+from sqlalchemy.engine import CursorResult, Engine
+from sqlalchemy.orm import DeclarativeBase, Session, sessionmaker
 
 NAMING = {
     "ix": "ix_%(column_0_label)s",
@@ -129,3 +130,13 @@ def connection_limit(engine: Engine) -> int | None:
         total = int(conn.exec_driver_sql("SHOW max_connections").scalar_one())
         reserved = int(conn.exec_driver_sql("SHOW superuser_reserved_connections").scalar_one())
     return total - reserved
+
+
+def columns(db: Session, statement: Executable, params: dict[str, Any]) -> CursorResult[Any]:
+    """A statement of plain columns (no ORM entity), run on `db`'s connection, in its
+    transaction, past the ORM's execution layer: for the reads of the most frequent requests,
+    where that layer cost more than the statement (docs/decisions.md D14). What `db` has
+    added or changed and not yet flushed is flushed first, as the ORM's autoflush would."""
+    if db.new or db.dirty or db.deleted:
+        db.flush()
+    return db.connection().execute(statement, params)

@@ -56,6 +56,7 @@ class _Unit:
         self.hooks: list[Callable[[], None]] = []
         self.rows: dict[LockKey, Any] = {}
         self.keep: str | None = None  # why an error after `keep` still commits
+        self.memo: dict[str, Any] = {}  # what the unit's work read once for its rest (`memo`)
 
 
 def _current(db: Session) -> _Unit | None:
@@ -178,6 +179,16 @@ WROTE = "wrote"
 def wrote(db: Session) -> None:
     """Note that `db`'s transaction wrote (a Core statement the ORM did not see)."""
     db.info[WROTE] = True
+
+
+def memo(db: Session, name: str) -> dict[Any, Any]:
+    """A dict that lives as long as `db`'s unit of work, for what its work reads once and
+    reads again later in the same unit (`name` says whose); outside a unit of work, a new
+    empty dict each time (nothing is kept)."""
+    unit = _current(db)
+    if unit is None:
+        return {}
+    return unit.memo.setdefault(name, {})
 
 
 def keep(db: Session, why: str) -> None:

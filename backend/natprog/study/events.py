@@ -11,16 +11,25 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from datetime import datetime, timedelta
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 from sqlalchemy import insert
 from sqlalchemy.orm import Session
 
-from natprog.db.models import Event, StudySession, utcnow
+from natprog.db.models import Event, utcnow
 from natprog.db.unit_of_work import wrote
 
-if TYPE_CHECKING:  # the session's scalars (a module that writes events itself)
-    from natprog.study.sessions.access import Lease
+
+class OfSession(Protocol):
+    """What an event reads of its session: a `StudySession`, or the scalars a lease write
+    returned (`sessions.access.Lease`)."""
+
+    @property
+    def id(self) -> int: ...
+
+    @property
+    def task_started_at(self) -> datetime | None: ...
+
 
 _INSERT = insert(Event)  # run on the connection: Core, not the ORM's bulk insert
 
@@ -29,7 +38,7 @@ def row(
     experiment_id: str,
     kind: str,
     payload: dict[str, Any],
-    session: StudySession | Lease | None = None,
+    session: OfSession | None = None,
     *,
     ago: timedelta | None = None,
 ) -> dict[str, Any]:
@@ -53,7 +62,7 @@ def log(
     experiment_id: str,
     kind: str,
     payload: dict[str, Any],
-    session: StudySession | Lease | None = None,
+    session: OfSession | None = None,
 ) -> int:
     """Append one event; its id."""
     if db.new:

@@ -20,7 +20,9 @@ from typing import Any, NamedTuple
 from sqlalchemy import ColumnElement, bindparam, or_, select, update
 from sqlalchemy.orm import Session
 
+from natprog.db.base import columns
 from natprog.db.models import LibraryEntry, StudySession, utcnow
+from natprog.db.unit_of_work import memo
 from natprog.states import Condition, LibraryStatus
 from natprog.study.lru import Lru
 from natprog.systems import DPLibrary, Library, library_from_json, unique_size
@@ -95,13 +97,34 @@ class Placed(NamedTuple):
     session_id: int
 
 
+# What `shared` read, kept for the rest of its unit of work (`unit_of_work.memo`): a DP run and
+# the view it answers with read the same library, one query apart. A write to the library
+# in the unit (`stage`, `settle`, `withdraw`, an entry added to the session) forgets it.
+_READ = "library_store.shared"
+
+
 def shared(db: Session, session: StudySession) -> tuple[Shared, list[Placed]]:
     """The session's library for reading (a view, a DP run), and the rows it is made of as
     (id, generation, session_id): one query of three columns unless this process has not
-    seen this list of rows yet."""
-    rows = [
-        Placed(*r) for r in db.execute(_PLACED, {"chain": session.chain_id, "session": session.id})
-    ]
+    seen this list of rows yet, none if this unit of work has read them already."""
+    read: dict[tuple[int, int], tuple[Shared, list[Placed]]] = memo(db, _READ)
+    if any(isinstance(new, LibraryEntry) for new in db.new):
+        read.clear()
+    known = read.get((session.chain_id, session.id))
+    if known is not None:
+        return known[0], list(known[1])
+    value, rows = _shared_rows(db, session)
+    read[(session.chain_id, session.id)] = (value, list(rows))
+    return value, rows
+
+
+def _forget(db: Session) -> None:
+    memo(db, _READ).clear()
+
+
+def _shared_rows(db: Session, session: StudySession) -> tuple[Shared, list[Placed]]:
+    params = {"chain": session.chain_id, "session": session.id}
+    rows = [Placed(r.id, r.generation, r.session_id) for r in columns(db, _PLACED, params)]
     key = _key(session, [r.id for r in rows])
     hit = _shared.get(key)
     if hit is not None:
@@ -136,6 +159,7 @@ def entry_json(library: Library, index: int) -> dict[str, Any]:
 def stage(
     db: Session, session: StudySession, library: Library, indices: list[int]
 ) -> list[LibraryEntry]:
+    _forget(db)
     now = utcnow()
     rows = [
         LibraryEntry(
@@ -156,6 +180,7 @@ def stage(
 
 def settle(db: Session, session: StudySession, status: str) -> None:
     """Commit (session completed) or discard (abandoned) the session's staged additions."""
+    _forget(db)
     db.execute(
         update(LibraryEntry)
         .where(LibraryEntry.session_id == session.id, LibraryEntry.status == LibraryStatus.STAGED)
@@ -165,6 +190,7 @@ def settle(db: Session, session: StudySession, status: str) -> None:
 
 def withdraw(db: Session, session: StudySession) -> None:
     """Take a completed session's committed additions out of the chain's library."""
+    _forget(db)
     db.execute(
         update(LibraryEntry)
         .where(

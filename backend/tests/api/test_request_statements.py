@@ -118,6 +118,56 @@ def test_a_write_that_answers_with_the_view_makes_one_pool_call_on_postgres(
     }
 
 
+def test_a_dp_run_reads_its_librarys_rows_once_and_a_teach_twice(
+    client, experiment, participant
+) -> None:
+    """A DP run and the view it answers with read the same library in one unit of work: its
+    rows are read once (`library_store.shared`'s memo). A teach adds to the library between
+    the two reads, so its view reads the rows again and lists the new macro."""
+    p = participant(experiment(conditions=["dp"]), "library-once")
+    p.start_task()
+    services: Services = client.app.state.services
+
+    def library_reads(seen: list[str]) -> int:
+        return sum(1 for s in seen if re.search(r"\bFROM library_entries\b", s))
+
+    with statements(services) as seen:
+        run = p.post("/api/session/dp/run", {"program": ["input wood"]})
+    assert run.status_code == 200, run.text
+    assert library_reads(seen) == 1, seen
+    with statements(services) as seen:
+        taught = p.post("/api/session/dp/teach", {"name": "wood2", "program": ["input wood"] * 2})
+    assert taught.status_code == 200, taught.text
+    assert library_reads(seen) >= 2, seen
+    assert [m["name"] for m in taught.json()["session"]["library"]] == ["wood2"]
+
+
+def test_a_participant_route_solves_one_dependency() -> None:
+    """A participant's routes take the caller as their one dependency (`deps.get_caller` or
+    `get_reader`, which read the services, the limits and the token from the request):
+    sub-dependencies for each, and a Security one for the scheme, were a quarter of a
+    heartbeat's framework time. The scheme is declared in the schema instead (test_contract
+    checks it is)."""
+    from fastapi.routing import APIRoute
+
+    from natprog.api.deps import get_caller, get_reader
+    from natprog.api.routes import event_batch, job_stream, onboarding
+    from natprog.api.routes import participant as participant_routes
+
+    routers = (participant_routes.router, event_batch.router, job_stream.router, onboarding.router)
+    checked = 0
+    for router in routers:
+        for route in router.routes:
+            assert isinstance(route, APIRoute)
+            if not route.path.startswith("/api/session"):
+                continue  # the entry and public info come before there is a caller
+            calls = [d.call for d in route.dependant.dependencies]
+            assert calls in ([get_caller], [get_reader]), (route.path, calls)
+            assert not route.dependant.dependencies[0].dependencies, route.path
+            checked += 1
+    assert checked >= 15
+
+
 def test_a_participants_own_requests_take_no_pool_thread_on_sqlite(
     client, experiment, participant, monkeypatch
 ) -> None:

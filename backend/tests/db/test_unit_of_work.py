@@ -26,6 +26,7 @@ from natprog.db.unit_of_work import (
     keep,
     lock,
     locked,
+    memo,
     run,
     savepoint,
     step,
@@ -173,6 +174,21 @@ def test_checkpoint_commits_and_runs_the_hooks_so_far(factory: sessionmaker[Sess
         assert seen == [["a"]]
         _insert(db, 2, "b")
     assert _values(factory) == ["a", "b"]
+
+
+def test_a_memo_lasts_as_long_as_its_unit_of_work(factory: sessionmaker[Session]) -> None:
+    """What a unit's work reads once and again later (a DP run's library, then its view's)
+    is kept across a checkpoint and dropped with the unit; outside a unit nothing is kept."""
+    with UnitOfWork(factory) as db:
+        memo(db, "reads")["library"] = 1
+        checkpoint(db, "the write is durable before the view is read")
+        assert memo(db, "reads") == {"library": 1}
+        assert memo(db, "other") == {}
+    with UnitOfWork(factory) as db:
+        assert memo(db, "reads") == {}
+    with factory() as db:
+        memo(db, "reads")["library"] = 1
+        assert memo(db, "reads") == {}
 
 
 def test_the_sqlite_gate_admits_one_write_at_a_time() -> None:

@@ -5457,9 +5457,7 @@ export interface operations {
     get_session_api_session_get: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -5506,9 +5504,7 @@ export interface operations {
     comprehension_api_session_comprehension_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -5577,9 +5573,7 @@ export interface operations {
     decline_api_session_decline_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -5644,9 +5638,7 @@ export interface operations {
     dp_run_api_session_dp_run_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -5715,9 +5707,7 @@ export interface operations {
     dp_teach_api_session_dp_teach_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -5786,9 +5776,7 @@ export interface operations {
     ui_event_api_session_events_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -5857,9 +5845,7 @@ export interface operations {
     ui_event_batch_api_session_events_batch_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -5937,9 +5923,7 @@ export interface operations {
     finish_api_session_finish_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -6008,9 +5992,7 @@ export interface operations {
     page_gone_api_session_gone_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -6075,9 +6057,7 @@ export interface operations {
     heartbeat_api_session_heartbeat_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -6142,9 +6122,7 @@ export interface operations {
     submit_job_api_session_jobs_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -6213,9 +6191,7 @@ export interface operations {
     get_job_api_session_jobs__job_id__get: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
                 job_id: string;
             };
@@ -6264,9 +6240,7 @@ export interface operations {
     cancel_job_api_session_jobs__job_id__cancel_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
                 job_id: string;
             };
@@ -6333,9 +6307,7 @@ export interface operations {
     job_events_api_session_jobs__job_id__events_get: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path: {
                 job_id: string;
             };
@@ -6384,9 +6356,7 @@ export interface operations {
     set_phase_api_session_phase_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -6455,9 +6425,7 @@ export interface operations {
     progress_api_session_progress_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -6526,9 +6494,7 @@ export interface operations {
     suggest_goal_api_session_suggest_goal_post: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };
@@ -6597,9 +6563,7 @@ export interface operations {
     save_workspace_api_session_workspace_put: {
         parameters: {
             query?: never;
-            header?: {
-                authorization?: string | null;
-            };
+            header?: never;
             path?: never;
             cookie?: never;
         };

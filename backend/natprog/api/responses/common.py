@@ -80,6 +80,16 @@ def declare_body_refusals(schema: dict[str, Any]) -> dict[str, Any]:
     return schema
 
 
+def declare_participant_auth(schema: dict[str, Any]) -> dict[str, Any]:
+    """Add the participant's bearer scheme (`participant_bearer`) to the schema's components,
+    as a route depending on it would have. Changes and returns `schema`."""
+    schemes = schema.setdefault("components", {}).setdefault("securitySchemes", {})
+    schemes[PARTICIPANT_SCHEME] = participant_bearer.model.model_dump(
+        by_alias=True, exclude_none=True, mode="json"
+    )
+    return schema
+
+
 def file_response(media_type: str, description: str) -> dict[int | str, dict[str, Any]]:
     """The 200 of a download: its media type, with a binary body."""
     return {
@@ -110,5 +120,10 @@ admin_header = APIKeyHeader(
     auto_error=False,
 )
 
-PARTICIPANT_AUTH = [Security(participant_bearer)]
+# The participant's scheme is declared on each route's operation (`openapi_extra`) and in the
+# schema's components (`declare_participant_auth`), not as a dependency: `deps.get_caller`
+# reads the header itself, so a participant request solves one dependency, not four
+# (docs/decisions.md D14).
+PARTICIPANT_SCHEME = "ParticipantToken"
+PARTICIPANT_AUTH: dict[str, Any] = {"security": [{PARTICIPANT_SCHEME: []}]}
 ADMIN_AUTH = [Security(admin_bearer), Security(admin_header)]

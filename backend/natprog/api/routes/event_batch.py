@@ -23,7 +23,6 @@ from fastapi import APIRouter
 from pydantic import Field
 
 from natprog.api.deps import CallerDep
-from natprog.api.ratelimit import LimitsDep
 from natprog.api.responses.common import PARTICIPANT_AUTH, Ok, errors
 from natprog.api.responses.participant import Heartbeat
 from natprog.api.routes.participant import MAX_EVENT_BYTES, heartbeat_of
@@ -54,14 +53,14 @@ class UiEventBatchBody(Body):
     "/api/session/events/batch",
     response_model=Heartbeat,
     responses=errors(401, 409, 422, 429),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
-async def ui_event_batch(body: UiEventBatchBody, caller: CallerDep, limits: LimitsDep) -> Heartbeat:
+async def ui_event_batch(body: UiEventBatchBody, caller: CallerDep) -> Heartbeat:
     sizes = [len(json.dumps(item.payload)) for item in body.events]
     if max(sizes) > MAX_EVENT_BYTES:
         raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
     for size in sizes:
-        limits.take_event(caller.token or "", size)
+        caller.limits.take_event(caller.token or "", size)
 
     batch = [
         activity.UiEvent(
@@ -79,7 +78,7 @@ async def ui_event_batch(body: UiEventBatchBody, caller: CallerDep, limits: Limi
     "/api/session/gone",
     response_model=Ok,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def page_gone(caller: CallerDep) -> Ok:
     """The page is unloading: hold the slot only a short lease more (activity.page_gone)."""

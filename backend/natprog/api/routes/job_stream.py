@@ -21,7 +21,7 @@ from collections.abc import AsyncIterator, Awaitable
 from fastapi import APIRouter
 from fastapi.responses import StreamingResponse
 
-from natprog.api.deps import CallerDep, ServicesDep
+from natprog.api.deps import CallerDep
 from natprog.api.responses.common import PARTICIPANT_AUTH, errors
 from natprog.api.responses.participant import JobView
 from natprog.states import FINAL_JOB, JobStatus
@@ -54,20 +54,20 @@ def sse(view: JobView) -> bytes:
         },
         **errors(401, 404, 422),
     },
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
-async def job_events(job_id: str, caller: CallerDep, services: ServicesDep) -> StreamingResponse:
+async def job_events(job_id: str, caller: CallerDep) -> StreamingResponse:
     def read() -> Awaitable[JobView]:
         return caller.read_light(lambda db, session: search_jobs.get(db, session, job_id))
 
-    watch = services.job_events.watch(job_id)
+    watch = caller.services.job_events.watch(job_id)
     watch.__enter__()  # before the first read: a change committed after it wakes the stream
     try:
         first = await read()  # a 401 or 404 is an ordinary error answer, before any event
     except BaseException:
         watch.__exit__()
         raise
-    local = not services.settings.queue_url
+    local = not caller.services.settings.queue_url
 
     async def stream() -> AsyncIterator[bytes]:
         view = first

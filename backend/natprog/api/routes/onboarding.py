@@ -42,7 +42,7 @@ def _ended(db: Session, session: StudySession) -> SessionEnded:
     "/api/session/decline",
     response_model=SessionEnded,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def decline(caller: CallerDep) -> SessionEnded:
     """Not consenting ends the session at once; the slot goes to the next person."""
@@ -53,7 +53,7 @@ async def decline(caller: CallerDep) -> SessionEnded:
     "/api/session/progress",
     response_model=TutorialProgress,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def progress(body: ProgressBody, caller: CallerDep) -> TutorialProgress:
     """Where the participant is in the instructions, saved before it is acknowledged, so
@@ -66,7 +66,7 @@ async def progress(body: ProgressBody, caller: CallerDep) -> TutorialProgress:
     "/api/session/comprehension",
     response_model=ComprehensionResult,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def comprehension(body: ComprehensionBody, caller: CallerDep) -> ComprehensionResult:
     def work(db: Session, session: StudySession) -> ComprehensionResult:

@@ -15,7 +15,7 @@ from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
 from natprog.api.deps import CallerDep, ReaderDep, ServicesDep
-from natprog.api.ratelimit import LimitsDep, client_address
+from natprog.api.ratelimit import client_address
 from natprog.api.responses.common import PARTICIPANT_AUTH, Ok, errors
 from natprog.api.responses.participant import (
     DPRunResponse,
@@ -149,7 +149,7 @@ async def admit(
     "/api/session",
     response_model=SessionView,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def get_session(caller: ReaderDep) -> SessionView:
     return await caller.view()
@@ -159,13 +159,13 @@ async def get_session(caller: ReaderDep) -> SessionView:
     "/api/session/events",
     response_model=Ok,
     responses=errors(401, 422, 429),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
-async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> Ok:
+async def ui_event(body: UiEventBody, caller: CallerDep) -> Ok:
     size = len(json.dumps(body.payload))
     if size > MAX_EVENT_BYTES:
         raise Invalid(f"event payload over {MAX_EVENT_BYTES} bytes")
-    limits.take_event(caller.token or "", size)
+    caller.limits.take_event(caller.token or "", size)
     event = activity.UiEvent(body.kind, body.payload)
     await caller.keep(lambda db, token: activity.record_ui_events(db, token, [event]))
     return Ok(ok=True)
@@ -175,7 +175,7 @@ async def ui_event(body: UiEventBody, caller: CallerDep, limits: LimitsDep) -> O
     "/api/session/workspace",
     response_model=WorkspaceSaved,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> WorkspaceSaved:
     if len(json.dumps(body.workspace)) > MAX_WORKSPACE_BYTES:
@@ -197,7 +197,7 @@ async def save_workspace(body: WorkspaceBody, caller: CallerDep) -> WorkspaceSav
     "/api/session/heartbeat",
     response_model=Heartbeat,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def heartbeat(caller: CallerDep) -> Heartbeat:
     return await caller.keep(lambda db, token: heartbeat_of(activity.heartbeat(db, token)))
@@ -217,7 +217,7 @@ def heartbeat_of(lease: access.Lease) -> Heartbeat:
     "/api/session/phase",
     response_model=SessionView,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def set_phase(body: PhaseBody, caller: CallerDep) -> SessionView:
     _, view = await caller.write_then_view(
@@ -230,7 +230,7 @@ async def set_phase(body: PhaseBody, caller: CallerDep) -> SessionView:
     "/api/session/finish",
     response_model=SessionView,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def finish(body: FinishBody, caller: CallerDep) -> SessionView:
     return await caller.write(lambda db, session: phases.finish(db, session, body.answers))
@@ -240,7 +240,7 @@ async def finish(body: FinishBody, caller: CallerDep) -> SessionView:
     "/api/session/dp/run",
     response_model=DPRunResponse,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def dp_run(body: ProgramBody, caller: CallerDep) -> DPRunResponse:
     result, view = await caller.write_then_view(
@@ -259,7 +259,7 @@ async def dp_run(body: ProgramBody, caller: CallerDep) -> DPRunResponse:
     "/api/session/dp/teach",
     response_model=DPTeachResponse,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def dp_teach(body: TeachBody, caller: CallerDep) -> DPTeachResponse:
     macro, view = await caller.write_then_view(
@@ -273,9 +273,9 @@ async def dp_teach(body: TeachBody, caller: CallerDep) -> DPTeachResponse:
     status_code=status.HTTP_202_ACCEPTED,
     response_model=JobView,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
-async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) -> JobView:
+async def submit_job(body: JobBody, caller: CallerDep) -> JobView:
     # The library's hints are scored by the model before the write, in a thread of their own:
     # inside it the model (seconds for a large library the first time) held the session's
     # lock, and on SQLite the write gate every participant's writes queue on. The write only
@@ -283,7 +283,7 @@ async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) ->
     # again and the write retried (a comment: the docstring is the OpenAPI description).
     scores: search_jobs.Scores | None = None
     texts: list[str] = []
-    if services.settings.embeddings:
+    if caller.services.settings.embeddings:
         hint, texts = await caller.read(
             lambda db, session: search_jobs.to_score(db, session, body.goal, body.hint)
         )
@@ -291,12 +291,14 @@ async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) ->
     similarity = scores
     while True:
         if scores is not None and texts:
-            scores.scores.update(await run_in_threadpool(services.similarity, scores.hint, texts))
+            scores.scores.update(
+                await run_in_threadpool(caller.services.similarity, scores.hint, texts)
+            )
 
         def work(db: Session, session: StudySession) -> JobView:
             job = search_jobs.submit(
                 db,
-                services.runner,
+                caller.services.runner,
                 session,
                 body.goal,
                 body.hint,
@@ -315,7 +317,7 @@ async def submit_job(body: JobBody, caller: CallerDep, services: ServicesDep) ->
     "/api/session/jobs/{job_id}",
     response_model=JobView,
     responses=errors(401, 404, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
 async def get_job(job_id: str, caller: CallerDep) -> JobView:
     # The most frequent request under load: the session is read without its JSON state and
@@ -327,9 +329,9 @@ async def get_job(job_id: str, caller: CallerDep) -> JobView:
     "/api/session/jobs/{job_id}/cancel",
     response_model=JobView,
     responses=errors(401, 404, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
-async def cancel_job(job_id: str, caller: CallerDep, services: ServicesDep) -> JobView:
+async def cancel_job(job_id: str, caller: CallerDep) -> JobView:
     # A running search's cancel is recorded as the job's outcome at once, unless the runner's
     # workers record it themselves (RQ's do, the moment it reaches them): with the local pool
     # it was final only when the search process, niced and on busy cores, had seen its flag
@@ -337,11 +339,11 @@ async def cancel_job(job_id: str, caller: CallerDep, services: ServicesDep) -> J
     # killed); its own outcome, arriving later, finds the job final (`apply_outcome` notes a
     # hard stop). Only a search this process's runner runs (a worker elsewhere may have claimed
     # it). A comment, not the docstring: the docstring is the OpenAPI description.
-    record = not getattr(services.runner, "records_cancels", False)
+    record = not getattr(caller.services.runner, "records_cancels", False)
 
     def work(db: Session, session: StudySession) -> search_jobs.Cancelled:
-        ours = job_id in services.runner.active()  # before the cancel: it may end at once
-        answer = search_jobs.cancel(db, services.runner, session, job_id)
+        ours = job_id in caller.services.runner.active()  # before the cancel: it may end at once
+        answer = search_jobs.cancel(db, caller.services.runner, session, job_id)
         view = answer.view
         if record and ours and view.status == JobStatus.RUNNING and view.cancel_requested:
             seconds = round(view.elapsed, 3)
@@ -352,7 +354,7 @@ async def cancel_job(job_id: str, caller: CallerDep, services: ServicesDep) -> J
         return answer
 
     answer = await caller.write(work)
-    services.job_events.notify(job_id)  # committed: the job's streams show it now
+    caller.services.job_events.notify(job_id)  # committed: the job's streams show it now
     return answer.view
 
 
@@ -360,13 +362,13 @@ async def cancel_job(job_id: str, caller: CallerDep, services: ServicesDep) -> J
     "/api/session/suggest-goal",
     response_model=SuggestedGoal,
     responses=errors(401, 409, 422),
-    dependencies=PARTICIPANT_AUTH,
+    openapi_extra=PARTICIPANT_AUTH,
 )
-async def suggest_goal(body: HintBody, caller: CallerDep, services: ServicesDep) -> SuggestedGoal:
+async def suggest_goal(body: HintBody, caller: CallerDep) -> SuggestedGoal:
     """The item whose name is most like the hint, for a search problem given without a goal.
     The model runs before the session is locked: no write waits for it."""
     await caller.read(lambda _db, session: ending.require_active(session))
-    goal = await run_in_threadpool(_suggest, body.hint, services.settings.embeddings)
+    goal = await run_in_threadpool(_suggest, body.hint, caller.services.settings.embeddings)
 
     def work(db: Session, session: StudySession) -> SuggestedGoal:
         ending.require_active(session)

@@ -16,6 +16,7 @@ from sqlalchemy.orm import Session, load_only
 from sqlalchemy.orm.util import identity_key
 
 from natprog.craftlite import Context, State, context
+from natprog.db.base import columns
 from natprog.db.models import Experiment, PlannerJob, StudySession, utcnow
 from natprog.db.unit_of_work import wrote
 from natprog.states import ACTIVE_JOB, Phase, SessionStatus
@@ -178,7 +179,7 @@ def check_token(db: Session, token: str | None) -> None:
         raise Unauthorized("missing participant token")
     if token_known(token):
         return
-    if db.scalar(_TOKEN_ID, {"token": token}) is None:
+    if columns(db, _TOKEN_ID, {"token": token}).scalar() is None:
         raise Unauthorized("unknown participant token")
     _remember_token(token)
 
@@ -277,13 +278,13 @@ def config_for(db: Session, session: StudySession | Lease) -> ExperimentConfig:
     eid = session.experiment_id
     rev = db.info.get("config_revs", {}).get(eid)
     if rev is None:
-        rev = db.scalar(_CONFIG_REV, {"id": eid})
+        rev = columns(db, _CONFIG_REV, {"id": eid}).scalar()
         assert rev is not None
         db.info.setdefault("config_revs", {})[eid] = rev
 
     def load() -> tuple[int, dict[str, Any]]:
-        row = db.execute(_CONFIG, {"id": eid}).one()
-        return row[0], row[1]
+        row = columns(db, _CONFIG, {"id": eid}).one()
+        return row.config_rev, row.config
 
     return parsed(eid, rev, load)
 
