@@ -27,7 +27,8 @@ random by `tests.dbs.fresh_database`). Redis database numbers are fixed per test
 (1-3 and 5, see `rq_fixtures.redis_db`), and the RQ tests count the workers registered on
 them, so every redis test goes to one xdist group: they run one after another in a single
 worker while the rest of the suite runs beside them. The tests that load the embedding model
-in-process go to another group, so that only one worker pays for loading it.
+in-process go to another group, so that only one worker pays for loading it, and the tests of
+a module that share a module-scoped fixture (a server, a schema) go to a group of their own.
 """
 
 from __future__ import annotations
@@ -129,6 +130,15 @@ def _check_entries(
         raise pytest.UsageError(f"tests/conftest.py {name} names tests that do not exist: {stale}")
 
 
+def _shares_a_module_fixture(item: pytest.Item) -> bool:
+    """Whether the test uses a module-scoped fixture (a server, a schema, a populated
+    database): its module's tests then go to one xdist group, so that the fixture is built
+    once instead of once in each worker (test_fuzz's servers took 7 s each)."""
+    info = getattr(item, "_fixtureinfo", None)
+    defs = info.name2fixturedefs.values() if info is not None else ()
+    return any(d and d[-1].scope == "module" for d in defs)
+
+
 def _named(path: str, item: pytest.Item, entries: frozenset[str]) -> bool:
     """Whether `entries` names the item's module or the test (any of its parametrizations)."""
     return path in entries or f"{path}::{getattr(item, 'originalname', item.name)}" in entries
@@ -160,6 +170,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(pytest.mark.xdist_group(REDIS_GROUP))
         elif "model" in getattr(item, "fixturenames", ()) or _named(path, item, MODEL_USERS):
             item.add_marker(pytest.mark.xdist_group(MODEL_GROUP))
+        elif _shares_a_module_fixture(item):
+            item.add_marker(pytest.mark.xdist_group(f"module:{path}"))
         if e2e:
             item.add_marker(pytest.mark.e2e)
         if redis or e2e or _named(path, item, SLOW):
