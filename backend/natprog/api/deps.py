@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session
 from natprog.api.ratelimit import Limits, LimitsDep, client_address
 from natprog.api.services import Services
 from natprog.db.models import StudySession
-from natprog.db.unit_of_work import checkpoint, keep
+from natprog.db.unit_of_work import keep
 from natprog.study.errors import Unauthorized
 from natprog.study.sessions import access, ending, views
 from natprog.study.sessions.view_models import SessionView
@@ -96,17 +96,16 @@ class Caller:
     ) -> tuple[T, SessionView]:
         """`write`, then the session's view, for the write routes that answer with it.
 
-        Both run in one unit of work and database session, the view read just after the
-        write's commit from the session object the write locked (not read again): on
-        Postgres one hop to a thread and back fewer on the routes that cost the most (a DP
-        run, a phase refresh); on SQLite, where both run on the event loop, the session row
-        with its JSON state is read once, not twice (docs/decisions.md D14). On SQLite the
-        view's reads then hold the write gate, as the loop they run on is held anyway."""
+        Both in one unit of work and transaction: the view is built from the session object
+        the write locked (not read again), after the write, and answered once the unit has
+        committed. On Postgres that is one hop to a thread and back fewer on the routes that
+        cost the most (a DP run, a phase refresh); on SQLite, where both run on the event
+        loop, the session row with its JSON state is read once, not twice, and no second
+        transaction begins (docs/decisions.md D14)."""
 
         def both(db: Session) -> tuple[T, SessionView]:
             session = access.lock(db, self.token)
             result = _ending_overdue(db, work, session)
-            checkpoint(db, "what `work` wrote is durable before the view is read")
             return result, views.view(db, session)
 
         return await self.services.write(both, quick=True)

@@ -2,8 +2,10 @@
 
 Every route that changes something returns only after its change and its event are
 committed (see `natprog.study.sessions`). Writes go through `caller.write` (api/deps.py): the
-session re-read under its row lock, the whole transaction in one thread-pool call; the view
-a write route answers with is read after the commit (`caller.write_then_view`).
+session re-read under its row lock, the whole transaction in one thread-pool call; or, for the
+page's most frequent writes, `caller.keep`: the lock taken by the statement that keeps the
+lease. A write route that answers with the view builds it from the session it locked, in the
+same unit of work (`caller.write_then_view`).
 """
 
 from __future__ import annotations

@@ -11,6 +11,7 @@ from sqlalchemy import and_, bindparam, select
 from sqlalchemy.orm import Session
 
 from natprog.craftlite import State
+from natprog.db.base import columns
 from natprog.db.models import Event, PlannerJob, StudySession, utcnow
 from natprog.states import ACTIVE_JOB, Phase, SessionStatus
 from natprog.study import library_store
@@ -21,7 +22,6 @@ from natprog.study.money import current_currency, money
 from natprog.study.prolific_formats import completion_url
 from natprog.study.sessions import deadlines
 from natprog.study.sessions.access import (
-    active_job,
     config_for,
     context_for,
     note_rev,
@@ -43,6 +43,11 @@ from natprog.study.sessions.view_models import (
     TutorialProgress,
 )
 from natprog.systems import DPLibrary, DSLibrary, Library, entry_key
+
+# What the view shows of the session's active job, when it is not read with the session.
+_ACTIVE_JOB_REF = select(PlannerJob.id, PlannerJob.status, PlannerJob.goal).where(
+    PlannerJob.session_id == bindparam("session_id"), PlannerJob.status.in_(ACTIVE_JOB)
+)
 
 _VIEW_BY_TOKEN = (
     with_rev(PlannerJob.id, PlannerJob.status, PlannerJob.goal)
@@ -184,12 +189,8 @@ def view(db: Session, session: StudySession, job: ActiveJobRef | None = _UNREAD)
     library, rows = library_store.shared(db, session)
     listed = library_view(library, rows, session)
     if job is _UNREAD:
-        active = active_job(db, session)
-        job = (
-            None
-            if active is None
-            else ActiveJobRef(id=active.id, status=active.status, goal=active.goal)
-        )
+        row = columns(db, _ACTIVE_JOB_REF, {"session_id": session.id}).first()
+        job = None if row is None else ActiveJobRef(id=row.id, status=row.status, goal=row.goal)
     code = end_code(session, config)
     return SessionView(
         **study_text(config),
