@@ -253,9 +253,25 @@ class StudyText(TypedDict):
     comprehension_attempts: int
 
 
+# The texts as built for a config object (kept while it lives: `config.parsed` keeps one per
+# experiment and revision) and currency: filling the placeholders of the two texts was a tenth
+# of a session view's build, on every request that answers with one.
+_TEXTS: Lru[tuple[int, str], tuple[ExperimentConfig, StudyText]] = Lru(64)
+
+
 def study_text(config: ExperimentConfig) -> StudyText:
     """The experimenter's consent and instructions (Markdown) and the comprehension check,
-    without its answers."""
+    without its answers. Shared by every view of the config: never change it."""
+    key = (id(config), current_currency())
+    hit = _TEXTS.get(key)
+    if hit is not None and hit[0] is config:
+        return hit[1]
+    text = _study_text(config)
+    _TEXTS.put(key, (config, text))
+    return text
+
+
+def _study_text(config: ExperimentConfig) -> StudyText:
     return StudyText(
         consent_text=fill(config.consent_text, config),
         ethics_reference=config.ethics_reference,
