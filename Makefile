@@ -48,9 +48,9 @@ demo: $(STAMP)
 # PYTHONDONTWRITEBYTECODE, so every process of a run (two xdist workers, each planner worker,
 # every CLI, server and simulation started by a test, the e2e server) compiled torch,
 # transformers, SQLAlchemy, FastAPI and natprog from source again: 2.3 s of CPU for the app's
-# imports alone, 16 s for the embedding model's where 8 s do with compiled modules; test-fast
-# used 223 s of CPU with it and 132 s without (bench/RESULTS.md §18b). The cache lives under
-# .venv, so that the source tree stays clean and `make clean` removes it.
+# imports alone, 16 s for the embedding model's where 8 s do with compiled modules (test-fast:
+# 223 s of CPU before this and the tests' own cuts, 131 s after; bench/RESULTS.md §18b). The
+# cache lives under .venv, so that the source tree stays clean and `make clean` removes it.
 PYCACHE := $(abspath $(VENV))/pycache
 test test-backend test-fast test-frontend test-e2e: export PYTHONDONTWRITEBYTECODE :=
 test test-backend test-fast test-frontend test-e2e: export PYTHONPYCACHEPREFIX := $(PYCACHE)
