@@ -65,13 +65,16 @@ MAX_WORKSPACE_BYTES = 200_000
 )
 async def public_info(experiment_id: str, services: ServicesDep) -> PublicInfo:
     """What the entry page may show before a participant has a session."""
-    # Read through `services.read` (one thread-pool call that opens, uses and closes the
-    # session), not a yield dependency: FastAPI closes those in another thread-pool call, so
-    # under a burst (200 entries at once) every connection was held by a request waiting for a
-    # thread to close it while every thread waited for a connection: 503s after the pool's
-    # 30 s timeout. (A comment, not the docstring: the docstring is the OpenAPI description.)
-    experiment = await services.read(lambda db: lifecycle.get(db, experiment_id))
-    config = lifecycle.config_of(experiment)
+    # Read through `services.read` (one call that opens, uses and closes the session), not a
+    # yield dependency: FastAPI closes those in another thread-pool call, so under a burst
+    # (200 entries at once) every connection was held by a request waiting for a thread to
+    # close it while every thread waited for a connection: 503s after the pool's 30 s timeout.
+    # `quick`: one indexed read, on SQLite on the event loop, not queued for a pool thread
+    # behind the entries of an arrival wave (p95 382 ms at 50 arrivals, RESULTS §20b).
+    # (A comment, not the docstring: the docstring is the OpenAPI description.)
+    experiment, config = await services.read(
+        lambda db: lifecycle.get_with_config(db, experiment_id), quick=True
+    )
     return PublicInfo(
         id=experiment.id,
         status=experiment.status,

@@ -13,7 +13,7 @@ from natprog.craftlite import generation_seed
 from natprog.db.models import Batch, Chain, Experiment, Participant, Slot, StudySession, utcnow
 from natprog.states import ExperimentStatus, SessionStatus, SlotStatus
 from natprog.study import events
-from natprog.study.config import ExperimentConfig
+from natprog.study.config import ExperimentConfig, parsed
 from natprog.study.errors import Conflict, Invalid, NotFound
 from natprog.study.experiments import rehearsal
 from natprog.study.experiments.views import (
@@ -48,6 +48,15 @@ def get(db: Session, experiment_id: str) -> Experiment:
     if experiment is None:
         raise NotFound(f"no experiment {experiment_id!r}")
     return experiment
+
+
+def get_with_config(db: Session, experiment_id: str) -> tuple[Experiment, ExperimentConfig]:
+    """The experiment and its config, parsed once per revision in this process
+    (`config.parsed`): the entry page asks for it as every newcomer arrives, and validating
+    the whole config each time cost more than reading it."""
+    experiment = get(db, experiment_id)
+    stored = (experiment.config_rev, experiment.config)
+    return experiment, parsed(experiment.id, experiment.config_rev, lambda: stored)
 
 
 def create(db: Session, config: ExperimentConfig) -> Experiment:
