@@ -54,6 +54,44 @@ def test_simultaneous_dp_runs_all_count(client, database_url, experiment, partic
     assert _kinds(database_url, p.entry["session_id"]).count("dp_run") == N
 
 
+def test_lease_writes_racing_dp_runs_lose_nothing(
+    client, database_url, experiment, participant, fire
+):
+    """Heartbeats, UI events and workspace saves (one UPDATE … RETURNING each, no ORM object)
+    at the same moment as DP runs (the ORM's locked load and flush) on one session: every
+    acknowledged run, event and save is in the database, and no write undid another's."""
+    p = participant(experiment(conditions=["dp"]), "lease-race")
+    state = p.start_task()
+    goal = state["goals"][0]["item"]
+    program = dp_program(state["recipe_book"], goal)
+    rev = state["workspace_rev"]
+    calls = (
+        [lambda: p.post("/api/session/dp/run", {"program": program})] * N
+        + [lambda: p.post("/api/session/heartbeat")] * N
+        + [lambda: p.post("/api/session/events", {"kind": "open_library", "payload": {}})] * N
+        + [
+            lambda: p.client.put(
+                "/api/session/workspace",
+                json={"workspace": {"saved": True}, "base_rev": rev},
+                headers=p.headers,
+            )
+        ]
+        * N
+    )
+    answers = fire(calls)
+    codes = [getattr(a, "status_code", a) for a in answers]
+    assert codes[: 3 * N] == [200] * (3 * N), [getattr(a, "text", a) for a in answers]
+    assert sorted(codes[3 * N :]) == [200] + [409] * (N - 1), codes  # one save per revision
+    after = p.state()
+    assert after["submissions"] == N
+    assert after["inventory"] == {goal: N}
+    assert (after["workspace_rev"], after["workspace"]) == (rev + 1, {"saved": True})
+    kinds = _kinds(database_url, p.entry["session_id"])
+    assert kinds.count("dp_run") == N
+    assert kinds.count("ui_open_library") == N
+    assert kinds.count("workspace_saved") == 1
+
+
 def test_goals_won_at_the_same_moment_all_count(
     client, database_url, experiment, participant, fire
 ):

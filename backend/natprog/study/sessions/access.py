@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any, TypeVar
 
-from sqlalchemy import Select, bindparam, select, update
+from sqlalchemy import Select, and_, bindparam, select, update
 from sqlalchemy.orm import Session, load_only
 from sqlalchemy.orm.util import identity_key
 
@@ -303,9 +303,11 @@ def touch(session: StudySession) -> None:
     session.last_seen_at = utcnow()
 
 
-_ACTIVE_JOB = select(PlannerJob).where(
+# The session's active job (at most one): the ORM object here, its view's columns in `views`.
+ACTIVE_JOB_OF_SESSION = and_(
     PlannerJob.session_id == bindparam("session_id"), PlannerJob.status.in_(ACTIVE_JOB)
 )
+_ACTIVE_JOB = select(PlannerJob).where(ACTIVE_JOB_OF_SESSION)
 
 
 def active_job(db: Session, session: StudySession) -> PlannerJob | None:

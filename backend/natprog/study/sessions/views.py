@@ -22,6 +22,7 @@ from natprog.study.money import current_currency, money
 from natprog.study.prolific_formats import completion_url
 from natprog.study.sessions import deadlines
 from natprog.study.sessions.access import (
+    ACTIVE_JOB_OF_SESSION,
     config_for,
     context_for,
     note_rev,
@@ -46,7 +47,7 @@ from natprog.systems import DPLibrary, DSLibrary, Library, entry_key
 
 # What the view shows of the session's active job, when it is not read with the session.
 _ACTIVE_JOB_REF = select(PlannerJob.id, PlannerJob.status, PlannerJob.goal).where(
-    PlannerJob.session_id == bindparam("session_id"), PlannerJob.status.in_(ACTIVE_JOB)
+    ACTIVE_JOB_OF_SESSION
 )
 
 _VIEW_BY_TOKEN = (
