@@ -140,14 +140,19 @@ class RqRunner:
     def cancel(self, job_id: str) -> bool:
         t0 = time.monotonic()
         try:
+            # One round trip for the usual case, a running job: the cancel's flag, its
+            # message and the job's status. The job itself is read only if it is to be taken
+            # off the queue.
             with self._redis.pipeline() as pipe:
                 pipe.set(CANCEL_KEY.format(job_id), 1, ex=CANCEL_KEY_TTL)
                 pipe.publish(CANCEL_CHANNEL, job_id)
-                pipe.execute()
-            job = Job.fetch(job_id, connection=self._redis)
-            status = job.get_status()
+                pipe.hget(Job.key_for(job_id), "status")
+                raw = pipe.execute()[2]
+            if raw is None:
+                return False
+            status = JobStatus(raw.decode())
             if status in (JobStatus.QUEUED, JobStatus.DEFERRED, JobStatus.SCHEDULED):
-                job.cancel()
+                Job.fetch(job_id, connection=self._redis).cancel()
                 self._counts["cancelled_queued"] += 1
                 self._report(JobOutcome(job_id, states.JobStatus.CANCELLED, None, None, None, 0.0))
                 return True

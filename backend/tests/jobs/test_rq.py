@@ -15,6 +15,7 @@ import psutil
 import pytest
 from rq import Queue
 
+from natprog.jobs import rq_runner
 from natprog.jobs.rq_runner import QUEUE, connect
 from natprog.states import FINAL_JOB
 from natprog.study.searches import job_holders
@@ -66,10 +67,18 @@ def test_a_search_runs_on_a_worker_and_its_result_is_applied(api, exp, pg_url) -
     assert p.state()["inventory"].get("wood_plank", 0) >= 1
 
 
-def test_cancel_reaches_the_worker_over_redis(api, exp, pg_url) -> None:
-    """Cancel → final state in the database, through Redis and the planner's cancel flag."""
+def test_cancel_reaches_the_worker_over_redis(api, exp, pg_url, monkeypatch) -> None:
+    """Cancel → final state in the database, through Redis and the planner's cancel flag.
+
+    A running job's cancel is one round trip to Redis: the runner reads the job's status in
+    the pipeline that sends the cancel, not by loading the whole job (issue 20)."""
     p = in_task(api, exp)
     runner = api.app.state.services.runner
+    fetched: list[str] = []
+    fetch = rq_runner.Job.fetch
+    monkeypatch.setattr(
+        rq_runner.Job, "fetch", lambda job_id, **kw: fetched.append(job_id) or fetch(job_id, **kw)
+    )
     for _ in range(5):
         job_id = queued_row(pg_url, p.entry["session_id"])
         runner.submit(long(job_id))
@@ -79,6 +88,7 @@ def test_cancel_reaches_the_worker_over_redis(api, exp, pg_url) -> None:
         # Stopped by its own cancel flag, not by the hard stop 2 s later (which would set an
         # error): the cancel went over Redis. Latency figures: bench/rq_cancel.py.
         assert row.status == "cancelled" and row.error is None, (row.status, row.error)
+    assert fetched == [], fetched
 
 
 def test_cancel_while_queued_finishes_at_once(api, exp, pg_url, workers) -> None:

@@ -347,7 +347,9 @@ async def cancel_job(job_id: str, caller: CallerDep) -> JobView:
     record = not getattr(caller.services.runner, "records_cancels", False)
 
     def work(db: Session, session: StudySession) -> search_jobs.Cancelled:
-        ours = job_id in caller.services.runner.active()  # before the cancel: it may end at once
+        # Before the cancel, which may end it at once; asked only when it matters (RQ's queue
+        # is a Redis round trip inside this transaction).
+        ours = record and job_id in caller.services.runner.active()
         answer = search_jobs.cancel(db, caller.services.runner, session, job_id)
         view = answer.view
         if record and ours and view.status == JobStatus.RUNNING and view.cancel_requested:
