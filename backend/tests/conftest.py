@@ -178,6 +178,29 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(pytest.mark.slow)
 
 
+@pytest.hookimpl(trylast=True, specname="pytest_collection_modifyitems")
+def pytest_collection_modifyitems_longest_first(items: list[pytest.Item]) -> None:
+    """The order in which xdist hands out the suite's work (`--no-loadscope-reorder`,
+    Makefile): the longest first, so that no worker is left with a long group at the end
+    while the other idles. The model's group (the simulated control alone is a minute of CPU)
+    and the redis group each take two to three minutes on one worker; the slow tests next;
+    then the rest. After pytest's own reordering (which keeps a parametrized session
+    fixture's tests together): the sort is stable, so within each kind they stay so."""
+    items.sort(key=_start_order)
+
+
+FIRST_GROUPS = (MODEL_GROUP, REDIS_GROUP)
+LONGEST_FIRST = ("tests/simulation/test_control.py",)
+
+
+def _start_order(item: pytest.Item) -> tuple[int, int]:
+    groups = [m.args[0] for m in item.iter_markers("xdist_group") if m.args]
+    kind = FIRST_GROUPS.index(groups[0]) if groups and groups[0] in FIRST_GROUPS else None
+    if kind is None:
+        kind = len(FIRST_GROUPS) + (0 if item.get_closest_marker("slow") else 1)
+    return kind, 0 if item.nodeid.startswith(LONGEST_FIRST) else 1
+
+
 # -- the study server, once per database for the whole session ------------------------
 
 
