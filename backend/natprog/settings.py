@@ -44,8 +44,9 @@ class Settings(BaseSettings):
     db_pool_timeout: float = Field(default=30.0, gt=0, alias="NATPROG_DB_POOL_TIMEOUT")
     # Planner searches on RQ workers (`natprog worker`) over this Redis; unset: a local pool.
     queue_url: str = Field(default="", alias="NATPROG_QUEUE_URL")
-    # How much lower than the API's the planner workers' CPU priority is (os.nice), so that a
-    # machine running both keeps answering participants while searches run.
+    # How much lower than the API's the planner's search processes' CPU priority is (os.nice):
+    # the local pool's and RQ's workers', so that a machine running both keeps answering
+    # participants while searches run.
     worker_nice: int = Field(default=10, ge=0, le=19, alias="NATPROG_WORKER_NICE")
     # The built web app; unset: the copy packaged with natprog (natprog/web: in the image, or
     # in a wheel built after `make frontend`), else the checkout's frontend/dist.

@@ -83,7 +83,9 @@ class LocalProcessRunner:
     """`workers` planner processes on this machine, implementing `JobRunner`.
 
     `on_start(job_id, worker_pid)`, if given to `start`, is called when a worker takes a job,
-    before its `on_done`, so a server can tell queued from running jobs.
+    before its `on_done`, so a server can tell queued from running jobs. The workers search
+    `nice` steps below this process's CPU priority: they share the machine with the API
+    process that started them, which must keep answering participants while they search.
     """
 
     def __init__(
@@ -94,6 +96,7 @@ class LocalProcessRunner:
         cancel_grace: float = CANCEL_GRACE,
         poll: float = POLL,
         holder: str | None = None,
+        nice: int = 0,
     ) -> None:
         if workers < 1:
             raise ValueError("a runner needs at least one worker")
@@ -109,7 +112,7 @@ class LocalProcessRunner:
         self._active: dict[str, _Job] = {}
         # Workers die with this process, even mid-search (`worker.main`): a server killed
         # with SIGKILL must not leave searches using the cores for their whole time limit.
-        self._slots = Slots(self._ctx, {"die_with_parent": os.getpid()})
+        self._slots = Slots(self._ctx, {"die_with_parent": os.getpid(), "nice": nice})
         self._events: list[Event] = []
         self._seq = itertools.count()
         self._counts = {"submitted": 0, "completed": 0, "crashed": 0, "killed": 0, "restarts": 0}

@@ -336,3 +336,26 @@ def test_stats_report_workers_and_their_memory(shared: Shared) -> None:
         assert psutil.Process(w["pid"]).name().startswith("python")
         assert 5_000_000 < w["rss"] < 500_000_000
     assert stats["rss_total"] == sum(w["rss"] for w in stats["workers"])
+
+
+def test_the_servers_own_workers_search_below_its_cpu_priority(tmp_path) -> None:
+    """The embedded default's searches share the machine with the API process that started
+    them: they search NATPROG_WORKER_NICE steps below it, as RQ's workers do, so that
+    participants' requests come first (before, only RQ's search processes were niced)."""
+    from natprog.api.services import Services
+    from tests.study_server import make_settings
+
+    settings = make_settings(f"sqlite:///{tmp_path / 'nice.db'}", NATPROG_WORKER_NICE=6)
+    runner = Services(settings).runner
+    assert isinstance(runner, LocalProcessRunner)
+    runner.start(Collector().on_done)
+    try:
+        expected = min(19, psutil.Process().nice() + 6)
+
+        def niced() -> bool:  # each worker lowers its own priority once it has started
+            pids = _worker_pids(runner)
+            return len(pids) == 2 and all(psutil.Process(p).nice() == expected for p in pids)
+
+        _wait_for(niced, timeout=30.0)
+    finally:
+        runner.shutdown()
