@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # The CPU build of torch lies on this disk (pip's find-links, /etc/pip.conf).
 WHEELS := /opt/wheels
 
-.PHONY: run test lint bench demo clean frontend test-backend test-fast test-frontend test-e2e frontend-checks client lint-frontend redis deploy-tools bench-tools tools install
+.PHONY: run test lint bench demo clean frontend test-backend test-fast test-frontend test-e2e client lint-frontend redis deploy-tools bench-tools tools install
 
 # uv resolves and downloads in parallel: the same 111 packages, same versions, in 38 s here where
 # pip took 16 min on the same loaded machine (bench/RESULTS.md §18b). It is told to use the
@@ -52,26 +52,24 @@ demo: $(STAMP)
 # 223 s of CPU before this and the tests' own cuts, 131 s after; bench/RESULTS.md §18b). The
 # cache lives under .venv, so that the source tree stays clean and `make clean` removes it.
 PYCACHE := $(abspath $(VENV))/pycache
-PY_TESTS := test test-backend test-fast test-frontend test-e2e frontend-checks
+PY_TESTS := test test-backend test-fast test-frontend test-e2e
 $(PY_TESTS): export PYTHONDONTWRITEBYTECODE :=
 $(PY_TESTS): export PYTHONPYCACHEPREFIX := $(PYCACHE)
 
-# Everything, in three steps (bench/RESULTS.md §18b and §18c have the measured times):
+# Everything, in four steps (bench/RESULTS.md §18b and §18c have the measured times):
 # 1. the installs at once: uv, the two npm ci and apt mostly wait on the network;
-# 2. the backend suite beside the web app's build and the frontend's checks and unit tests:
-#    the backend suite leaves a third of a core idle, which the frontend's part fills;
-# 3. the end-to-end run, alone: its browsers keep both cores busy (beside the backend suite
-#    both took half as long again: §18c), and its performance figures want the machine to
-#    themselves.
+# 2. the backend suite, with the web app's build beside it (its ~30 s of CPU has no test
+#    timing to upset);
+# 3. the frontend's checks and unit tests, then 4. the end-to-end run, each alone: the run is
+#    CPU-bound, and beside the backend suite each made it longer by more than its own time
+#    (the frontend's checks 5:35 -> 7:00; e2e 6:20 -> 10:10), while e2e's performance figures
+#    want the machine to themselves.
 # -O keeps each part's output together instead of interleaving pytest's and npm's lines.
 test:
 	$(MAKE) --no-print-directory -j4 -O install
-	$(MAKE) --no-print-directory -j2 -O test-backend frontend-checks
-	$(MAKE) --no-print-directory test-e2e
-
-# The web app's build, then the frontend's checks and unit tests (one lane of `make test`).
-frontend-checks: frontend
+	$(MAKE) --no-print-directory -j2 -O test-backend frontend
 	$(MAKE) --no-print-directory test-frontend
+	$(MAKE) --no-print-directory test-e2e
 
 # What `make test` needs installed, in parallel (`make -j4 install`).
 install: $(STAMP) frontend/node_modules/.installed e2e/node_modules/.package-lock.json redis deploy-tools
