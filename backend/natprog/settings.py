@@ -48,6 +48,11 @@ class Settings(BaseSettings):
     # the local pool's and RQ's workers', so that a machine running both keeps answering
     # participants while searches run.
     worker_nice: int = Field(default=10, ge=0, le=19, alias="NATPROG_WORKER_NICE")
+    # The search processes in the kernel's idle class too (Linux): they then give way to the
+    # API the moment it wakes, but on a saturated machine a search gets almost nothing and
+    # runs out its budget. Off unless asked for: its gain is not yet shown as a series
+    # (bench/RESULTS.md §20c).
+    worker_idle: bool = Field(default=False, alias="NATPROG_WORKER_IDLE")
     # The built web app; unset: the copy packaged with natprog (natprog/web: in the image, or
     # in a wheel built after `make frontend`), else the checkout's frontend/dist.
     frontend_dir: Path | None = Field(default=None, alias="NATPROG_FRONTEND_DIR")

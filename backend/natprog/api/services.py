@@ -79,7 +79,11 @@ class Services:
         self.db_limiter = CapacityLimiter(settings.db_threads)
         self.admin_token = settings.resolved_admin_token()
         self.runner: JobRunner = runner or make_runner(
-            settings.queue_url, settings.workers, _queued_search, nice=settings.worker_nice
+            settings.queue_url,
+            settings.workers,
+            _queued_search,
+            nice=settings.worker_nice,
+            idle=settings.worker_idle,
         )
         self.watch_seconds = WATCH_SECONDS_QUEUE if settings.queue_url else WATCH_SECONDS
         # Periodic tasks that must run once across API processes run only in the leader.

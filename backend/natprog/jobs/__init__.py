@@ -28,10 +28,12 @@ def make_runner(
     workers: int,
     queued_search: Callable[[], Callable[[PlanRequest], Any]] | None = None,
     nice: int = 0,
+    idle: bool = False,
 ) -> JobRunner:
     """The runner the settings ask for: RQ over Redis when a queue URL is set, else a local
     pool of `workers` processes, searching `nice` steps below this process's CPU priority (RQ's
-    workers apply their own setting). (RQ is imported only when used.)
+    workers apply their own settings), in the kernel's idle class with `idle`. (RQ is imported
+    only when used.)
 
     `queued_search` gives the function RQ's workers run for a request; it is called only for
     an RQ runner, so that the caller imports that function (and RQ) only then."""
@@ -41,4 +43,4 @@ def make_runner(
         if queued_search is None:
             raise ValueError("an RQ runner needs the function its workers run (queued_search)")
         return RqRunner(queue_url, queued_search())
-    return LocalProcessRunner(workers=workers, nice=nice)
+    return LocalProcessRunner(workers=workers, nice=nice, idle=idle)

@@ -84,8 +84,9 @@ class LocalProcessRunner:
 
     `on_start(job_id, worker_pid)`, if given to `start`, is called when a worker takes a job,
     before its `on_done`, so a server can tell queued from running jobs. The workers search
-    `nice` steps below this process's CPU priority: they share the machine with the API
-    process that started them, which must keep answering participants while they search.
+    `nice` steps below this process's CPU priority (and with `idle` in the kernel's idle
+    class): they share the machine with the API process that started them, which must keep
+    answering participants while they search.
     """
 
     def __init__(
@@ -97,6 +98,7 @@ class LocalProcessRunner:
         poll: float = POLL,
         holder: str | None = None,
         nice: int = 0,
+        idle: bool = False,
     ) -> None:
         if workers < 1:
             raise ValueError("a runner needs at least one worker")
@@ -112,7 +114,7 @@ class LocalProcessRunner:
         self._active: dict[str, _Job] = {}
         # Workers die with this process, even mid-search (`worker.main`): a server killed
         # with SIGKILL must not leave searches using the cores for their whole time limit.
-        self._slots = Slots(self._ctx, {"die_with_parent": os.getpid(), "nice": nice})
+        self._slots = Slots(self._ctx, {"die_with_parent": os.getpid(), "nice": nice, "idle": idle})
         self._events: list[Event] = []
         self._seq = itertools.count()
         self._counts = {"submitted": 0, "completed": 0, "crashed": 0, "killed": 0, "restarts": 0}

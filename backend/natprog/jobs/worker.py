@@ -189,6 +189,7 @@ def main(
     *,
     nice: int = 0,
     die_with_parent: int | None = None,
+    idle: bool = False,
 ) -> None:
     """The worker loop: one pickled PlanRequest at a time from `tasks`, until None.
 
@@ -199,7 +200,9 @@ def main(
     pid: the API process for the local pool, the RQ worker for a queue's search process),
     by PR_SET_PDEATHSIG where there is one and by `watch_parent` everywhere, even
     mid-search. An RQ worker's search process also searches at a lower CPU priority
-    (`nice`), so that API processes on the same machine come first.
+    (`nice`), so that API processes on the same machine come first; with `idle`, in the
+    kernel's idle class as well (Linux), which gives way to any other task the moment it
+    wakes, where a niced search may keep the core until its slice ends.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     scrub_logs()  # a proposer's upstream URL may carry a key in its query string
@@ -208,6 +211,8 @@ def main(
     watch_parent(os.getppid() if die_with_parent is None else die_with_parent)
     if nice:
         os.nice(nice)
+    if idle and hasattr(os, "SCHED_IDLE"):
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
     results.send(("ready", os.getpid()))
     parent = parent_process()
     while True:

@@ -338,24 +338,51 @@ def test_stats_report_workers_and_their_memory(shared: Shared) -> None:
     assert stats["rss_total"] == sum(w["rss"] for w in stats["workers"])
 
 
-def test_the_servers_own_workers_search_below_its_cpu_priority(tmp_path) -> None:
+@pytest.mark.parametrize("idle", [False, True])
+def test_the_servers_own_workers_search_below_its_cpu_priority(tmp_path, idle: bool) -> None:
     """The embedded default's searches share the machine with the API process that started
     them: they search NATPROG_WORKER_NICE steps below it, as RQ's workers do, so that
-    participants' requests come first (before, only RQ's search processes were niced)."""
+    participants' requests come first (before, only RQ's search processes were niced); with
+    NATPROG_WORKER_IDLE, in the kernel's idle class as well."""
     from natprog.api.services import Services
     from tests.study_server import make_settings
 
-    settings = make_settings(f"sqlite:///{tmp_path / 'nice.db'}", NATPROG_WORKER_NICE=6)
+    url = f"sqlite:///{tmp_path / 'nice.db'}"
+    settings = make_settings(url, NATPROG_WORKER_NICE=6, NATPROG_WORKER_IDLE=idle)
     runner = Services(settings).runner
     assert isinstance(runner, LocalProcessRunner)
     runner.start(Collector().on_done)
+    policy = os.SCHED_IDLE if idle else os.sched_getscheduler(0)
     try:
         expected = min(19, psutil.Process().nice() + 6)
 
         def niced() -> bool:  # each worker lowers its own priority once it has started
             pids = _worker_pids(runner)
-            return len(pids) == 2 and all(psutil.Process(p).nice() == expected for p in pids)
+            return len(pids) == 2 and all(
+                psutil.Process(p).nice() == expected and os.sched_getscheduler(p) == policy
+                for p in pids
+            )
 
         _wait_for(niced, timeout=30.0)
     finally:
         runner.shutdown()
+
+
+def test_an_rq_workers_search_process_takes_the_same_priority() -> None:
+    """RQ's worker keeps one search process (`Searcher`), niced and, if asked, idle-class."""
+    from natprog.study.searches.search_process import Searcher
+
+    searcher = Searcher(5, idle=True)
+    child = searcher.child()
+    try:
+        expected = min(19, psutil.Process().nice() + 5)
+
+        def lowered() -> bool:
+            p = child.process.pid
+            return (
+                psutil.Process(p).nice() == expected and os.sched_getscheduler(p) == os.SCHED_IDLE
+            )
+
+        _wait_for(lowered, timeout=30.0)
+    finally:
+        searcher.close()

@@ -143,7 +143,7 @@ class Runtime:
         self._engine = make_engine(settings.database_url, pool_size=1, max_overflow=0)
         self._beat_engine = make_engine(settings.database_url, pool_size=1, max_overflow=0)
         self._factory = session_factory(self._engine)
-        self.searcher = Searcher(settings.worker_nice)
+        self.searcher = Searcher(settings.worker_nice, settings.worker_idle)
         # The heartbeat's connection also records a cancel (`cancel`): both are brief.
         self._beat_factory = session_factory(self._beat_engine)
         self._beat = _Beat(self._beat_factory, self)

@@ -33,9 +33,10 @@ class Searcher:
     `kill` may be called from any thread (RQ's command listener).
     """
 
-    def __init__(self, nice: int) -> None:
+    def __init__(self, nice: int, idle: bool = False) -> None:
         ctx = get_context("spawn")
-        self._slots = Slots(ctx, {"nice": nice, "die_with_parent": os.getpid()})
+        options = {"nice": nice, "idle": idle, "die_with_parent": os.getpid()}
+        self._slots = Slots(ctx, options)
         self._slots.workers = [None]
         self._slots.restart_at = {0: 0.0}
         self.started = 0  # search processes started by this worker
