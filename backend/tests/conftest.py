@@ -194,9 +194,10 @@ LONGEST_FIRST = ("tests/simulation/test_control.py",)
 
 
 def _start_order(item: pytest.Item) -> tuple[int, int]:
-    groups = [m.args[0] for m in item.iter_markers("xdist_group") if m.args]
-    kind = FIRST_GROUPS.index(groups[0]) if groups and groups[0] in FIRST_GROUPS else None
-    if kind is None:
+    group = next((m.args[0] for m in item.iter_markers("xdist_group") if m.args), None)
+    if group in FIRST_GROUPS:
+        kind = FIRST_GROUPS.index(group)
+    else:
         kind = len(FIRST_GROUPS) + (0 if item.get_closest_marker("slow") else 1)
     return kind, 0 if item.nodeid.startswith(LONGEST_FIRST) else 1
 

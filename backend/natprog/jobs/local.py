@@ -45,7 +45,7 @@ from typing import Any
 
 import psutil
 
-from natprog.jobs.pool import RESTART_MAX, PoolWorker, Slots, exit_reason
+from natprog.jobs.pool import RESTART_MAX, PoolWorker, Slots, exit_reason, search_options
 from natprog.jobs.runner import JobOutcome, PlanRequest, process_name
 from natprog.jobs.worker import is_seconds
 from natprog.states import JobStatus
@@ -114,7 +114,7 @@ class LocalProcessRunner:
         self._active: dict[str, _Job] = {}
         # Workers die with this process, even mid-search (`worker.main`): a server killed
         # with SIGKILL must not leave searches using the cores for their whole time limit.
-        self._slots = Slots(self._ctx, {"die_with_parent": os.getpid(), "nice": nice, "idle": idle})
+        self._slots = Slots(self._ctx, search_options(nice, idle))
         self._events: list[Event] = []
         self._seq = itertools.count()
         self._counts = {"submitted": 0, "completed": 0, "crashed": 0, "killed": 0, "restarts": 0}

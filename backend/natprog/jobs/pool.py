@@ -10,6 +10,7 @@ The runner calls these methods under its own lock.
 
 from __future__ import annotations
 
+import os
 import signal
 import time
 from dataclasses import dataclass, field
@@ -51,6 +52,12 @@ def exit_reason(code: int | None) -> str:
         except ValueError:
             pass
     return f"exit code {code}"
+
+
+def search_options(nice: int, idle: bool) -> dict[str, Any]:
+    """`worker.main`'s keywords for this process's search processes: they search `nice` steps
+    below it (in the kernel's idle class with `idle`) and die with it."""
+    return {"nice": nice, "idle": idle, "die_with_parent": os.getpid()}
 
 
 class Slots:

@@ -352,7 +352,7 @@ async def cancel_job(job_id: str, caller: CallerDep) -> JobView:
         ours = record and job_id in caller.services.runner.active()
         answer = search_jobs.cancel(db, caller.services.runner, session, job_id)
         view = answer.view
-        if record and ours and view.status == JobStatus.RUNNING and view.cancel_requested:
+        if ours and view.status == JobStatus.RUNNING and view.cancel_requested:
             seconds = round(view.elapsed, 3)
             cancelled = JobOutcome(job_id, JobStatus.CANCELLED, None, None, None, seconds)
             outcomes.apply_outcome(db, cancelled)

@@ -4,13 +4,12 @@ a time, replaced only when it dies or is killed."""
 from __future__ import annotations
 
 import logging
-import os
 import pickle
 import time
 from multiprocessing import get_context
 from multiprocessing.connection import wait
 
-from natprog.jobs.pool import PoolWorker, Slots, exit_reason
+from natprog.jobs.pool import PoolWorker, Slots, exit_reason, search_options
 from natprog.jobs.runner import JobOutcome, PlanRequest
 
 log = logging.getLogger(__name__)
@@ -35,8 +34,7 @@ class Searcher:
 
     def __init__(self, nice: int, idle: bool = False) -> None:
         ctx = get_context("spawn")
-        options = {"nice": nice, "idle": idle, "die_with_parent": os.getpid()}
-        self._slots = Slots(ctx, options)
+        self._slots = Slots(ctx, search_options(nice, idle))
         self._slots.workers = [None]
         self._slots.restart_at = {0: 0.0}
         self.started = 0  # search processes started by this worker
